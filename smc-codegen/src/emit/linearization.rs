@@ -3,8 +3,12 @@
 //! states), the internal update's `∂q_{k+1}/∂(x_k, q_k)`, and the state on the reference.
 //! One emitter per kind of law: without internal state ([`Analytic`]: single-input and block
 //! backstepping), filtered ([`FilteredLin`]), adaptive ([`AdaptiveLin`]), sliding mode on a
-//! linear surface ([`SlidingLin`], [`SlidingMimoLin`]); terminal and integral surfaces have
-//! none.
+//! linear or integral surface ([`SlidingLin`], [`SlidingMimoLin`]; the integral surface with
+//! its offset `q = λ∫s₀ dt − s₀(x(0))` as the internal state). Terminal and non-singular
+//! terminal surfaces have none: the terminal surface's `⌈e⌋^γ` (0 < γ < 1) is not
+//! differentiable at e = 0, and the non-singular terminal law's equivalent control carries
+//! `⌈ė⌋^(2−γ)` (1 < γ < 2), not differentiable at ė = 0; both sets contain the reference, so
+//! the loop has no linearisation at the operating point the analysis is about.
 //!
 //! Every partial derivative of the model and the law is taken on the DAG (reverse mode,
 //! [`Jacobian::of`]) and emitted as one straight-line program per function; the filters' share
@@ -856,13 +860,22 @@ fn output_reference(
     }
 }
 
-/// The linearisation of single-input sliding mode on a linear surface (no internal state):
-/// `u = u_eq + sign(b)·v(s)` (input units) or `u = u_eq + v(s)/b` (normalized), differentiated
-/// with the reaching law's own slope `dv/ds` (`ReachingLaw::linearization`: the boundary layer
-/// inside its layer, `Tanh`; none for a relay at `s = 0` or super-twisting, which then read
+/// The linearisation of single-input sliding mode on a linear or integral surface:
+/// `u = u_eq + sign(b)·v(σ)` (input units) or `u = u_eq + v(σ)/b` (normalized), differentiated
+/// with the reaching law's own slope `dv/dσ` (`ReachingLaw::linearization`: the boundary layer
+/// inside its layer, `Tanh`; none for a relay at `σ = 0` or super-twisting, which then read
 /// NaN). The state on the reference solves `L_f^i h(x) = yd_i` (i < r) by Gauss–Newton with
 /// the minimum-norm step from `x = 0` (a fixed 32 iterations): the unique solution when the
 /// relative degree is n, one point of the zero-error manifold otherwise.
+///
+/// On a linear surface σ = s and there is no internal state (`Q = 0`). On the integral surface
+/// (Utkin & Shi 1996) `u_eq` is the nominal control `u₀ = −(ṡ₀|u=0 + λ s₀)/b` and
+/// `σ = s₀(x) − s₀(x(0)) + λ∫s₀ dt`; its internal state (`Q = 1`) is the offset
+/// `q = λ·∫s₀ dt − s₀(x(0))`, so `σ = s₀(x) + q` (before the first step `q = −s₀(x)`, where the
+/// first step starts it: σ = 0). `step` advances the integral by forward Euler with the
+/// sample's `s₀`, so `q⁺ = q + λ dt s₀(x)`: `∂q⁺/∂x = λ dt ∂s₀/∂x`, `∂q⁺/∂q = 1`, and its
+/// continuous-time rates are `∂(λ s₀)/∂x` and 0; `∂u/∂q` is the reaching term's slope
+/// (`sign(b)·dv/dσ` or `(dv/dσ)/b`).
 pub struct SlidingLin {
     s: Id,
     u_eq: Id,
@@ -872,17 +885,18 @@ pub struct SlidingLin {
     db: Jacobian,
     lf: Vec<Id>,
     dlf: Jacobian,
+    integral: bool,
 }
 
 impl SlidingLin {
-    /// `None` unless the law has one output and a linear surface.
+    /// `None` unless the law has one output and a linear or integral surface.
     pub fn derive(
         g: &mut Graph,
         x: &[Sym],
         law: &crate::design::sliding_mode::SmcLaw,
     ) -> Option<SlidingLin> {
         use crate::design::sliding_mode::Surface;
-        if law.outputs.len() != 1 || law.surface != Surface::Linear {
+        if law.outputs.len() != 1 || !matches!(law.surface, Surface::Linear | Surface::Integral) {
             return None;
         }
         let out = &law.outputs[0];
@@ -897,11 +911,13 @@ impl SlidingLin {
             db: Jacobian::of(g, &[b], x),
             dlf: Jacobian::of(g, &lf, x),
             lf,
+            integral: law.surface == Surface::Integral,
         })
     }
 
     /// `reference_state` and `impl Linearization` for `ctrl<R>`; `bind_c` binds the surface
-    /// coefficients as the controller's other functions do.
+    /// coefficients as the controller's other functions do (and λ as `self.lambda`, for the
+    /// integral surface).
     pub fn emit(
         &self,
         m: &Model,
@@ -916,7 +932,7 @@ impl SlidingLin {
         let fl = float_ty(m.float);
         let (f, nan, zero) = (fl.tokens(), fl.literal(f64::NAN), fl.literal(0.0));
         let lit = Literal::usize_unsuffixed;
-        let (nn, nr) = (lit(n), lit(nyd));
+        let (nn, nr, qq) = (lit(n), lit(nyd), lit(usize::from(self.integral)));
         let mut roots = vec![self.s, self.u_eq, self.b];
         for j in [&self.ds, &self.du_eq, &self.db] {
             roots.extend(&j.ids);
@@ -930,7 +946,14 @@ impl SlidingLin {
         let stmts = &prog.stmts;
         let yd_index: Vec<usize> = (0..r).collect();
         let reference = output_reference(m, bind, &self.lf, &self.dlf, &yd_index, nyd, &f);
-        let (x, yd, dt, j, u) = (local("x"), local("yd"), local("dt"), local("j"), local("u"));
+        let (x, yd, dt, j, u, q) = (
+            local("x"),
+            local("yd"),
+            local("dt"),
+            local("j"),
+            local("u"),
+            local("q"),
+        );
         let (sv, ueq, bv, dsv, duv, dbv, lin) = (
             local("s"),
             local("u_eq"),
@@ -940,9 +963,12 @@ impl SlidingLin {
             local("db"),
             local("lin"),
         );
+        let (sigma, slope) = (local("sigma"), local("slope"));
+        // ∂u/∂σ (the reaching term's slope in u), with v = v(σ), dv = dv/dσ.
         let combine = if normalized {
             quote! {
                 let #u = #ueq + v / #bv;
+                let #slope = dv / #bv;
                 let mut du_dx = [#zero; #nn];
                 for #j in 0..#nn {
                     du_dx[#j] = #duv[#j] + dv * #dsv[#j] / #bv - v * #dbv[#j] / (#bv * #bv);
@@ -952,6 +978,7 @@ impl SlidingLin {
             quote! {
                 let o = ::smc_runtime::__private::orientation(#bv);
                 let #u = #ueq + o * v;
+                let #slope = o * dv;
                 let mut du_dx = [#zero; #nn];
                 for #j in 0..#nn {
                     du_dx[#j] = #duv[#j] + o * dv * #dsv[#j];
@@ -960,11 +987,72 @@ impl SlidingLin {
             }
         };
         let allow = allow_lints();
-        let stateless = stateless_methods(&f, n, nyd, 1, &quote!(#ctrl::<R>));
+        let (sigma_of, integral_items, update, internal) = if self.integral {
+            (
+                quote!(let #sigma = #sv + self.integral_offset(#sv);),
+                quote! {
+                    /// The integral surface's internal state `q = λ·∫s₀ dt − s₀(x(0))`
+                    /// (`σ = s₀ + q`) given `s₀` at the state the next step sees: before the
+                    /// first step `−s₀`, where that step starts it (σ = 0).
+                    #[inline]
+                    fn integral_offset(&self, s0: #f) -> #f {
+                        if self.started {
+                            self.lambda * self.integral[0] - self.s0_start[0]
+                        } else {
+                            -s0
+                        }
+                    }
+                },
+                quote! {
+                    #lin.du_dq = [[#slope]];
+                    // q⁺ = q + λ dt s₀(x): the integral's forward-Euler step in `step`.
+                    for #j in 0..#nn {
+                        #lin.dq_dx[0][#j] = self.lambda * #dt * #dsv[#j];
+                    }
+                    #lin.dq_dq = [[1.0]];
+                },
+                quote! {
+                    fn internal_rates(&self, #x: &[#f; #nn], #yd: &[#f; #nr]) -> ([[#f; #nn]; 1], [[#f; 1]; 1]) {
+                        let (_, _, _, #dsv, _, _) = self.surface_jacobians(#x, #yd);
+                        ([#dsv.map(|v| self.lambda * v)], [[#zero]])
+                    }
+                    fn internal_state(&self, #x: &[#f; #nn], #yd: &[#f; #nr]) -> [#f; 1] {
+                        let (#sv, _, _, _, _, _) = self.surface_jacobians(#x, #yd);
+                        [self.integral_offset(#sv)]
+                    }
+                    /// Sets `q = λ·∫s₀ dt − s₀(x(0))` (as `s₀(x(0)) = −q` with the integral 0;
+                    /// σ and every later step are the same) and marks the integral started.
+                    fn set_internal_state(&mut self, #q: &[#f; 1]) {
+                        if !#q[0].is_finite() {
+                            return;
+                        }
+                        self.s0_start = [-#q[0]];
+                        self.integral = [#zero];
+                        self.started = true;
+                    }
+                    fn reference_state(&self, #yd: &[#f; #nr]) -> ([#f; #nn], [#f; 1]) {
+                        let (xs, u) = #ctrl::<R>::reference_state(self, #yd);
+                        (xs, [u])
+                    }
+                },
+            )
+        } else {
+            (
+                quote!(let #sigma = #sv;),
+                quote!(),
+                quote!(let _ = (#dt, #slope);),
+                stateless_methods(&f, n, nyd, 1, &quote!(#ctrl::<R>)),
+            )
+        };
+        let surface_doc = if self.integral {
+            " `s₀`, the nominal control `u₀`, `b` and their gradients in x (DAG-derived)."
+        } else {
+            " `s`, `u_eq`, `b` and their gradients in x (DAG-derived)."
+        };
         quote! {
             #allow
             impl<R: ::smc_runtime::ReachingLaw<#f>> #ctrl<R> {
-                /// `s`, `u_eq`, `b` and their gradients in x (DAG-derived).
+                #[doc = #surface_doc]
                 #[allow(clippy::type_complexity)]
                 fn surface_jacobians(&self, #x: &[#f; #nn], #yd: &[#f; #nr]) -> (#f, #f, #f, [#f; #nn], [#f; #nn], [#f; #nn]) {
                     #bind_c
@@ -972,17 +1060,19 @@ impl SlidingLin {
                     (#s_o, #ueq_o, #b_o, #ds, #du, #db)
                 }
 
+                #integral_items
+
                 #reference
             }
 
             #allow
-            impl<R: ::smc_runtime::ReachingLaw<#f>> ::smc_runtime::Linearization<#nn, #nr, 1, 0> for #ctrl<R> {
+            impl<R: ::smc_runtime::ReachingLaw<#f>> ::smc_runtime::Linearization<#nn, #nr, 1, #qq> for #ctrl<R> {
                 type Float = #f;
-                fn linearize(&self, #x: &[#f; #nn], #yd: &[#f; #nr], #dt: #f) -> ::smc_runtime::Linearized<#f, #nn, 1, 0> {
-                    let _ = #dt;
+                fn linearize(&self, #x: &[#f; #nn], #yd: &[#f; #nr], #dt: #f) -> ::smc_runtime::Linearized<#f, #nn, 1, #qq> {
                     let (#sv, #ueq, #bv, #dsv, #duv, #dbv) = self.surface_jacobians(#x, #yd);
-                    // v(s) and dv/ds from the reaching law; NaN where it has no linearisation.
-                    let (v, dv) = match ::smc_runtime::ReachingLaw::linearization(&self.reaching, #sv) {
+                    #sigma_of
+                    // v(σ) and dv/dσ from the reaching law; NaN where it has no linearisation.
+                    let (v, dv) = match ::smc_runtime::ReachingLaw::linearization(&self.reaching, #sigma) {
                         ::core::option::Option::Some(p) => p,
                         ::core::option::Option::None => (#nan, #nan),
                     };
@@ -993,21 +1083,29 @@ impl SlidingLin {
                     #lin.a = a;
                     #lin.b = b;
                     #lin.du_dx = [du_dx];
+                    #update
                     #lin
                 }
-                #stateless
+                #internal
             }
         }
     }
 }
 
-/// The linearisation of multi-input sliding mode on linear surfaces (no internal state). The
-/// law `step` applies is `B(x) u = −a(x) + v(s)` (`ṡ = a + B u`, the reaching term normalized,
-/// `v_j` from `reaching[j]`), so, differentiating it,
+/// The linearisation of multi-input sliding mode on linear or integral surfaces. On linear
+/// surfaces (no internal state) the law `step` applies is `B(x) u = −a(x) + v(s)` (`ṡ = a + B u`,
+/// the reaching term normalized, `v_j` from `reaching[j]`), so, differentiating it,
 /// `B ∂u/∂x_l = −∂a/∂x_l + diag(dv_j/ds_j) ∂s/∂x_l − (∂B/∂x_l) u`: `∂a`, `∂s`, `∂B` on the DAG,
 /// the M × M solves at run time with `step`'s own solve (NaN where it refuses B, and where a
 /// reaching law has no linearisation). The state on the reference is the single-input
 /// one's, every output's errors zero.
+///
+/// On integral surfaces the law is `B u = −a − λ s₀ + v(σ)` with `σ_j = s₀_j(x) + q_j`, the
+/// internal states (`Q = M`, one per output) the offsets `q_j = λ·∫s₀_j dt − s₀_j(x(0))`
+/// (`−s₀_j(x)` before the first step, which starts σ at 0), advanced as `step` advances the
+/// integrals, `q_j⁺ = q_j + λ dt s₀_j(x)`. Then
+/// `B ∂u/∂x_l = −∂a/∂x_l − λ ∂s₀/∂x_l + diag(dv_j/dσ_j) ∂s₀/∂x_l − (∂B/∂x_l) u`,
+/// `B ∂u/∂q = diag(dv_j/dσ_j)`, `∂q⁺/∂x = λ dt ∂s₀/∂x`, `∂q⁺/∂q = I`.
 pub struct SlidingMimoLin {
     s: Vec<Id>,
     a: Vec<Id>,
@@ -1018,17 +1116,18 @@ pub struct SlidingMimoLin {
     lf: Vec<Id>,
     dlf: Jacobian,
     yd_index: Vec<usize>,
+    integral: bool,
 }
 
 impl SlidingMimoLin {
-    /// `None` unless the law has several outputs and linear surfaces.
+    /// `None` unless the law has several outputs and linear or integral surfaces.
     pub fn derive(
         g: &mut Graph,
         x: &[Sym],
         law: &crate::design::sliding_mode::SmcLaw,
     ) -> Option<SlidingMimoLin> {
         use crate::design::sliding_mode::Surface;
-        if law.outputs.len() < 2 || law.surface != Surface::Linear {
+        if law.outputs.len() < 2 || !matches!(law.surface, Surface::Linear | Surface::Integral) {
             return None;
         }
         let bmat: Vec<Id> = law.bmat.iter().flatten().copied().collect();
@@ -1048,12 +1147,13 @@ impl SlidingMimoLin {
             bmat,
             lf,
             yd_index,
+            integral: law.surface == Surface::Integral,
         })
     }
 
     /// `reference_state` and `impl Linearization` for `ctrl<R>` (`reaching: [R; M]`,
     /// `min_conditioning`); `bind_c` binds the surface coefficients as the controller's other
-    /// functions do.
+    /// functions do (and λ as `self.lambda`, for integral surfaces).
     pub fn emit(
         &self,
         m: &Model,
@@ -1067,6 +1167,7 @@ impl SlidingMimoLin {
         let (f, nan, zero) = (fl.tokens(), fl.literal(f64::NAN), fl.literal(0.0));
         let lit = Literal::usize_unsuffixed;
         let (nn, nr, mm, mm2) = (lit(n), lit(nyd), lit(mi), lit(mi * mi));
+        let qq = lit(if self.integral { mi } else { 0 });
         let mut roots = self.s.clone();
         roots.extend(&self.a);
         roots.extend(&self.bmat);
@@ -1086,7 +1187,7 @@ impl SlidingMimoLin {
         let stmts = &prog.stmts;
         let u_ty = quote!([#f; #mm]);
         let reference = output_reference(m, bind, &self.lf, &self.dlf, &self.yd_index, nyd, &u_ty);
-        let (x, yd, dt, i, j, k, l) = (
+        let (x, yd, dt, i, j, k, l, q) = (
             local("x"),
             local("yd"),
             local("dt"),
@@ -1094,6 +1195,7 @@ impl SlidingMimoLin {
             local("j"),
             local("k"),
             local("l"),
+            local("q"),
         );
         let (sv, av, bm, dsv, dav, dbv) = (
             local("s"),
@@ -1103,21 +1205,115 @@ impl SlidingMimoLin {
             local("da"),
             local("db"),
         );
-        let (rhs, dv, u, du, col, lin) = (
+        let (rhs, dv, u, du, col, lin, sigma, off) = (
             local("rhs"),
             local("dv"),
             local("u"),
             local("du_dx"),
             local("col"),
             local("lin"),
+            local("sigma"),
+            local("offset"),
         );
         let allow = allow_lints();
-        let stateless = stateless_methods(&f, n, nyd, mi, &quote!(#ctrl::<R>));
+        // The integral surfaces' share: σ = s₀ + q, the nominal term −λ s₀ (and its slope),
+        // ∂u/∂q and the update q⁺ = q + λ dt s₀.
+        let (sigma_of, nominal, nominal_slope, update, internal, integral_items) = if self.integral
+        {
+            (
+                quote! {
+                    let #off = self.integral_offset(&#sv);
+                    let mut #sigma = #sv;
+                    for #j in 0..#mm {
+                        #sigma[#j] += #off[#j];
+                    }
+                },
+                quote!(- self.lambda * #sv[#j]),
+                quote!(- self.lambda * #dsv[#j][#l]),
+                quote! {
+                    // B ∂u/∂q_k = dv_k e_k.
+                    for #k in 0..#mm {
+                        let mut #col = [#zero; #mm];
+                        #col[#k] = #dv[#k];
+                        let #col = match ::smc_runtime::__private::solve_arrays(&#bm, &#col, self.min_conditioning) {
+                            ::core::result::Result::Ok(c) => c,
+                            ::core::result::Result::Err(_) => [#nan; #mm],
+                        };
+                        for #i in 0..#mm {
+                            #lin.du_dq[#i][#k] = #col[#i];
+                        }
+                    }
+                    // q⁺ = q + λ dt s₀(x): the integrals' forward-Euler step in `step`.
+                    for #j in 0..#mm {
+                        for #l in 0..#nn {
+                            #lin.dq_dx[#j][#l] = self.lambda * #dt * #dsv[#j][#l];
+                        }
+                        #lin.dq_dq[#j][#j] = 1.0;
+                    }
+                },
+                quote! {
+                    fn internal_rates(&self, #x: &[#f; #nn], #yd: &[#f; #nr]) -> ([[#f; #nn]; #mm], [[#f; #mm]; #mm]) {
+                        let (_, _, _, #dsv, _, _) = self.surface_jacobians(#x, #yd);
+                        (#dsv.map(|row| row.map(|v| self.lambda * v)), [[#zero; #mm]; #mm])
+                    }
+                    fn internal_state(&self, #x: &[#f; #nn], #yd: &[#f; #nr]) -> [#f; #mm] {
+                        let (#sv, _, _, _, _, _) = self.surface_jacobians(#x, #yd);
+                        self.integral_offset(&#sv)
+                    }
+                    /// Sets `q_j = λ·∫s₀_j dt − s₀_j(x(0))` (as `s₀(x(0)) = −q` with the
+                    /// integrals 0; σ and every later step are the same) and marks the
+                    /// integrals started.
+                    fn set_internal_state(&mut self, #q: &[#f; #mm]) {
+                        if !#q.iter().all(|v| v.is_finite()) {
+                            return;
+                        }
+                        self.s0_start = #q.map(|v| -v);
+                        self.integral = [#zero; #mm];
+                        self.started = true;
+                    }
+                    fn reference_state(&self, #yd: &[#f; #nr]) -> ([#f; #nn], [#f; #mm]) {
+                        #ctrl::<R>::reference_state(self, #yd)
+                    }
+                },
+                quote! {
+                    /// The integral surfaces' internal states `q_j = λ·∫s₀_j dt − s₀_j(x(0))`
+                    /// (`σ_j = s₀_j + q_j`) given `s₀` at the state the next step sees: before
+                    /// the first step `−s₀`, where that step starts them (σ = 0).
+                    #[inline]
+                    fn integral_offset(&self, s0: &[#f; #mm]) -> [#f; #mm] {
+                        let mut #off = [#zero; #mm];
+                        for #j in 0..#mm {
+                            #off[#j] = if self.started {
+                                self.lambda * self.integral[#j] - self.s0_start[#j]
+                            } else {
+                                -s0[#j]
+                            };
+                        }
+                        #off
+                    }
+                },
+            )
+        } else {
+            (
+                quote!(let #sigma = #sv;),
+                quote!(),
+                quote!(),
+                quote!(let _ = #dt;),
+                stateless_methods(&f, n, nyd, mi, &quote!(#ctrl::<R>)),
+                quote!(),
+            )
+        };
+        let surface_doc = if self.integral {
+            " `s₀`, `a`, `B` (`ṡ₀ = a + B u`) and the Jacobians in x of `s₀`, `a` and of B's \
+             entries row by row (`[j·M + k][l] = ∂B_jk/∂x_l`), DAG-derived."
+        } else {
+            " `s`, `a`, `B` (`ṡ = a + B u`) and the Jacobians in x of `s`, `a` and of B's \
+             entries row by row (`[j·M + k][l] = ∂B_jk/∂x_l`), DAG-derived."
+        };
         quote! {
             #allow
             impl<R: ::smc_runtime::ReachingLaw<#f>> #ctrl<R> {
-                /// `s`, `a`, `B` (`ṡ = a + B u`) and the Jacobians in x of `s`, `a` and of B's
-                /// entries row by row (`[j·M + k][l] = ∂B_jk/∂x_l`), DAG-derived.
+                #[doc = #surface_doc]
                 #[allow(clippy::type_complexity)]
                 fn surface_jacobians(&self, #x: &[#f; #nn], #yd: &[#f; #nr]) -> ([#f; #mm], [#f; #mm], [[#f; #mm]; #mm], [[#f; #nn]; #mm], [[#f; #nn]; #mm], [[#f; #nn]; #mm2]) {
                     #bind_c
@@ -1125,36 +1321,39 @@ impl SlidingMimoLin {
                     ([#(#s_o),*], [#(#a_o),*], [#(#b_rows),*], #ds, #da, #db)
                 }
 
+                #integral_items
+
                 #reference
             }
 
             #allow
-            impl<R: ::smc_runtime::ReachingLaw<#f>> ::smc_runtime::Linearization<#nn, #nr, #mm, 0> for #ctrl<R> {
+            impl<R: ::smc_runtime::ReachingLaw<#f>> ::smc_runtime::Linearization<#nn, #nr, #mm, #qq> for #ctrl<R> {
                 type Float = #f;
-                fn linearize(&self, #x: &[#f; #nn], #yd: &[#f; #nr], #dt: #f) -> ::smc_runtime::Linearized<#f, #nn, #mm, 0> {
-                    let _ = #dt;
+                fn linearize(&self, #x: &[#f; #nn], #yd: &[#f; #nr], #dt: #f) -> ::smc_runtime::Linearized<#f, #nn, #mm, #qq> {
                     let (#sv, #av, #bm, #dsv, #dav, #dbv) = self.surface_jacobians(#x, #yd);
-                    // v(s) and dv/ds from the reaching laws; NaN where one has no linearisation.
+                    #sigma_of
+                    // v(σ) and dv/dσ from the reaching laws; NaN where one has no linearisation.
                     let mut #rhs = [#zero; #mm];
                     let mut #dv = [#zero; #mm];
                     for #j in 0..#mm {
-                        let (v, d) = match ::smc_runtime::ReachingLaw::linearization(&self.reaching[#j], #sv[#j]) {
+                        let (v, d) = match ::smc_runtime::ReachingLaw::linearization(&self.reaching[#j], #sigma[#j]) {
                             ::core::option::Option::Some(p) => p,
                             ::core::option::Option::None => (#nan, #nan),
                         };
-                        #rhs[#j] = v - #av[#j];
+                        #rhs[#j] = v - #av[#j] #nominal;
                         #dv[#j] = d;
                     }
                     let #u = match ::smc_runtime::__private::solve_arrays(&#bm, &#rhs, self.min_conditioning) {
                         ::core::result::Result::Ok(#u) => #u,
                         ::core::result::Result::Err(_) => [#nan; #mm],
                     };
-                    // B ∂u/∂x_l = −∂a/∂x_l + diag(dv) ∂s/∂x_l − (∂B/∂x_l) u, column by column.
+                    // B ∂u/∂x_l = −∂a/∂x_l (− λ ∂s₀/∂x_l) + diag(dv) ∂s/∂x_l − (∂B/∂x_l) u,
+                    // column by column.
                     let mut #du = [[#zero; #nn]; #mm];
                     for #l in 0..#nn {
                         let mut #col = [#zero; #mm];
                         for #j in 0..#mm {
-                            #col[#j] = #dv[#j] * #dsv[#j][#l] - #dav[#j][#l];
+                            #col[#j] = #dv[#j] * #dsv[#j][#l] - #dav[#j][#l] #nominal_slope;
                             for #k in 0..#mm {
                                 #col[#j] -= #dbv[#j * #mm + #k][#l] * #u[#k];
                             }
@@ -1173,9 +1372,10 @@ impl SlidingMimoLin {
                     #lin.a = a;
                     #lin.b = b;
                     #lin.du_dx = #du;
+                    #update
                     #lin
                 }
-                #stateless
+                #internal
             }
         }
     }
