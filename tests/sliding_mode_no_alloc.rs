@@ -1,6 +1,7 @@
 //! The generated sliding-mode controllers allocate nothing: `step`, `surface`,
-//! `equivalent_control(_checked)`, `lyapunov(_dot)` and the MIMO decoupling solve are run
-//! under a counting global allocator, on the relay and on stateful reaching laws.
+//! `equivalent_control(_checked)`, `lyapunov(_dot)`, the MIMO decoupling solve and the
+//! `Linearization` methods (linear and integral surfaces) are run under a counting global
+//! allocator, on the relay and on stateful reaching laws.
 //!
 //! This file is its own test binary so the counter sees no other test's allocations; the
 //! counter is per thread, so the harness's own threads do not disturb it either.
@@ -196,6 +197,41 @@ fn mimo_linearisation_does_not_allocate() {
     });
     // x1 = 1 at k = 500: B is singular there and ∂u/∂x reads NaN.
     assert!(acc.is_nan());
+    assert_eq!(n, 0, "{n} allocations");
+}
+
+#[test]
+fn integral_linearisation_does_not_allocate() {
+    use smc_runtime::Linearization;
+    let mut ism = IntegralSlidingMode::new(Integral { a: 2.0 }, [4.0], Saturation::new(2.0, 0.1))
+        .with_lambda(3.0);
+    let mut mimo = CoupledSlidingMode::new(
+        Coupled {},
+        [],
+        [Saturation::new(1.0, 0.5), Saturation::new(1.0, 0.5)],
+    )
+    .with_lambda(2.0);
+    let mut acc = 0.0;
+    let n = allocations_in(|| {
+        for k in 0..1000 {
+            let t = k as f64 * 1e-3;
+            let x2 = [t.sin(), t.cos()];
+            let yd3 = [0.1, 0.0, 0.0];
+            let lin = ism.linearize(&x2, &yd3, 1e-3);
+            acc += lin.du_dx[0][1] + lin.du_dq[0][0] + lin.dq_dx[0][0] + lin.dq_dq[0][0];
+            acc += ism.internal_rates(&x2, &yd3).0[0][1] + ism.internal_state(&x2, &yd3)[0];
+            acc += Linearization::reference_state(&ism, &yd3).1[0];
+            ism.set_internal_state(&[0.01 * t]);
+            let x = [0.5 * t, t.cos()];
+            let yd = [0.1, 0.0, 0.2, 0.0];
+            let lin = mimo.linearize(&x, &yd, 1e-3);
+            acc += lin.du_dx[0][1] + lin.du_dq[1][0] + lin.dq_dx[1][0] + lin.b[1][0];
+            acc += mimo.internal_rates(&x, &yd).0[1][0] + mimo.internal_state(&x, &yd)[1];
+            acc += Linearization::reference_state(&mimo, &yd).1[0];
+            mimo.set_internal_state(&[0.01 * t, -0.01 * t]);
+        }
+    });
+    assert!(acc.is_finite());
     assert_eq!(n, 0, "{n} allocations");
 }
 
