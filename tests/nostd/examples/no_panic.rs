@@ -202,6 +202,43 @@ fn main() {
         "coupled SMC du/dx {:?}, on the reference {ref_c2:?}",
         lin_c2.du_dx
     );
+    let si = DcServoIntegral {
+        j: 1.2e-4,
+        b: 5e-4,
+        kt: 0.085,
+    };
+    let mut csi = DcServoIntegralSlidingMode::new(si, [50.0], sat).with_lambda(100.0);
+    let i_ism = step_servo_integral(
+        &mut csi,
+        &black_box([0.0, 0.0]),
+        &black_box([1.0, 0.0, 0.0]),
+        1e-4,
+    );
+    let (lin_si, rates_si, q_si, ref_si) = linearize_servo_integral(
+        &csi,
+        &black_box([0.1, 0.0]),
+        &black_box([1.0, 0.0, 0.0]),
+        black_box(1e-4),
+    );
+    set_servo_integral(&mut csi, &black_box([0.0]));
+    let cci = CoupledIntegralSlidingMode::new(
+        CoupledIntegral {},
+        [],
+        [smc_runtime::reaching::Saturation::new(1.0, 0.5); 2],
+    );
+    let (lin_ci, rates_ci, ref_ci) = linearize_coupled_integral(
+        &cci,
+        &black_box([0.2, 0.1]),
+        &black_box([0.1, 0.0, 0.2, 0.0]),
+        black_box(1e-3),
+    );
+    let mut cci = cci;
+    set_coupled_integral(&mut cci, &black_box([0.1, -0.1]));
+    println!(
+        "integral servo current {i_ism}, du/dq {:?}, dq/dx {:?}, rates {:?}, q {q_si:?}, on the reference \
+         {ref_si:?}; coupled integral du/dq {:?}, rates {:?}, on the reference {ref_ci:?}",
+        lin_si.du_dq, lin_si.dq_dx, rates_si.0, lin_ci.du_dq, rates_ci.0
+    );
     let lin = linearize_link(&cl, &xl, &ydl, black_box(1e-4));
     let (xs, us) = reference_link(&cl, &ydl);
     let (lin_dsc, rates) = linearize_link_dsc(&cd, &xl, &ydl, black_box(1e-4));

@@ -319,6 +319,115 @@ pub fn linearize_coupled(
     )
 }
 
+/// The servo with an integral sliding surface (its offset `q = λ∫s₀ − s₀(x(0))` is the
+/// linearisation's internal state).
+#[smc_runtime::sliding_mode(
+    state(theta, omega),
+    input(i),
+    reaching = input_units,
+    surface = integral,
+    der(theta) = omega,
+    der(omega) = (kt * i - b * omega) / j,
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct DcServoIntegral {
+    /// Inertia (kg m²).
+    pub j: f64,
+    /// Viscous friction (N m s/rad).
+    pub b: f64,
+    /// Torque constant (N m/A).
+    pub kt: f64,
+}
+
+/// One control period of the integral-surface servo.
+#[cfg_attr(feature = "no-panic", no_panic::no_panic)]
+pub fn step_servo_integral(
+    c: &mut DcServoIntegralSlidingMode<smc_runtime::reaching::Saturation<f64>>,
+    x: &[f64; 2],
+    yd: &[f64; 3],
+    dt: f64,
+) -> f64 {
+    c.step(x, yd, dt)
+}
+
+/// The integral-surface servo's linearisation (internal state: the integral's offset), its
+/// continuous-time rates, internal state and state on the reference.
+#[cfg_attr(feature = "no-panic", no_panic::no_panic)]
+#[allow(clippy::type_complexity)]
+pub fn linearize_servo_integral(
+    c: &DcServoIntegralSlidingMode<smc_runtime::reaching::Saturation<f64>>,
+    x: &[f64; 2],
+    yd: &[f64; 3],
+    dt: f64,
+) -> (
+    smc_runtime::Linearized<f64, 2, 1, 1>,
+    smc_runtime::Rates<f64, 2, 1>,
+    [f64; 1],
+    ([f64; 2], [f64; 1]),
+) {
+    (
+        smc_runtime::Linearization::linearize(c, x, yd, dt),
+        smc_runtime::Linearization::internal_rates(c, x, yd),
+        smc_runtime::Linearization::internal_state(c, x, yd),
+        smc_runtime::Linearization::reference_state(c, yd),
+    )
+}
+
+/// Sets the integral-surface servo's internal state through `Linearization`.
+#[cfg_attr(feature = "no-panic", no_panic::no_panic)]
+pub fn set_servo_integral(
+    c: &mut DcServoIntegralSlidingMode<smc_runtime::reaching::Saturation<f64>>,
+    q: &[f64; 1],
+) {
+    smc_runtime::Linearization::set_internal_state(c, q);
+}
+
+mod coupled_integral {
+    /// `Coupled` with integral surfaces (two internal states, one per output).
+    #[smc_runtime::sliding_mode(
+        state(x1, x2),
+        input(u1, u2),
+        reaching = normalized,
+        surface = integral,
+        output(x1, x2),
+        der(x1) = u1 + x1 * u2,
+        der(x2) = x1 * u1 + u2,
+    )]
+    #[derive(Clone, Copy, Debug)]
+    pub struct CoupledIntegral {}
+}
+pub use coupled_integral::{CoupledIntegral, CoupledIntegralSlidingMode};
+
+/// The two-input integral sliding-mode law's linearisation (run-time solves with B, the
+/// integrals' offsets as internal states), its rates and state on the reference.
+#[cfg_attr(feature = "no-panic", no_panic::no_panic)]
+#[allow(clippy::type_complexity)]
+pub fn linearize_coupled_integral(
+    c: &CoupledIntegralSlidingMode<smc_runtime::reaching::Saturation<f64>>,
+    x: &[f64; 2],
+    yd: &[f64; 4],
+    dt: f64,
+) -> (
+    smc_runtime::Linearized<f64, 2, 2, 2>,
+    smc_runtime::Rates<f64, 2, 2>,
+    ([f64; 2], [f64; 2]),
+) {
+    (
+        smc_runtime::Linearization::linearize(c, x, yd, dt),
+        smc_runtime::Linearization::internal_rates(c, x, yd),
+        smc_runtime::Linearization::reference_state(c, yd),
+    )
+}
+
+/// Sets the two-input integral law's internal states through `Linearization`.
+#[cfg_attr(feature = "no-panic", no_panic::no_panic)]
+pub fn set_coupled_integral(
+    c: &mut CoupledIntegralSlidingMode<smc_runtime::reaching::Saturation<f64>>,
+    q: &[f64; 2],
+) {
+    smc_runtime::Linearization::set_internal_state(c, q);
+}
+
 /// The cart-pole balanced on `θ − a·x` (zero dynamics in closed form, issue 14).
 #[smc_runtime::sliding_mode(
     output = th - a * xc,
