@@ -2,7 +2,8 @@
 //! point: what `smc_sim::sampled` needs to predict the sampled-data loop.
 //!
 //! A sampled controller with internal states `q` (filter states, compensated-error states,
-//! parameter estimates; none for analytic or block backstepping or a linear sliding surface)
+//! parameter estimates, an integral sliding surface's integral; none for analytic or block
+//! backstepping or a linear sliding surface)
 //! is, per sample of `dt` seconds,
 //!
 //! ```text
@@ -71,7 +72,7 @@ pub type Rates<F, const N: usize, const Q: usize> = ([[F; N]; Q], [[F; Q]; Q]);
 /// A controller whose law, internal update and nominal plant can be linearised exactly.
 ///
 /// Implemented by every controller `#[backstepping]` generates and by `#[sliding_mode]`'s on
-/// linear surfaces, with these internal states `q`:
+/// linear and integral surfaces, with these internal states `q`:
 ///
 /// | controller | `M` | `Q` and the order of `q` |
 /// |---|---|---|
@@ -81,13 +82,20 @@ pub type Rates<F, const N: usize, const Q: usize> = ([[F; N]; Q], [[F; Q]; Q]);
 /// | `method = command_filter` | 1 | 3(n − 1) + 1: `x_{2,c}..x_{n,c}`, their rates, ξ_1..ξ_n |
 /// | adaptive (`unknown(..)`) | 1 | P: the estimates θ̂ in the order of `unknown(..)` |
 /// | sliding mode, linear surface | 1 or M | 0 |
+/// | sliding mode, integral surface | 1 or M | M: per output the offset `q_j = λ·∫s₀_j dt − s₀_j(x(0))`, so `σ_j = s₀_j(x) + q_j` |
 ///
 /// The adaptive controllers are linearised with their unprojected update
 /// `θ̂ + dt·Γτ_n(x, θ̂, yd)`: with bounds set, the linearisation holds while θ̂ is inside the
-/// box, not on a face (where the projection freezes components and `step` clamps). Terminal,
-/// non-singular terminal and integral sliding surfaces have no implementation (the first two
-/// are not differentiable on their switching set; the integral one's internal state is not
-/// yet exposed).
+/// box, not on a face (where the projection freezes components and `step` clamps). The
+/// integral sliding surface's update is `step`'s forward-Euler integral, `q⁺ = q + λ dt s₀(x)`;
+/// before the first step `q = −s₀(x)`, which that step starts σ at (σ = 0). Sliding-mode
+/// controllers are linearised with their reaching law's slope
+/// ([`ReachingLaw::linearization`](crate::ReachingLaw::linearization): the boundary layer
+/// inside its layer, `Tanh`); a relay at σ = 0 or a law with states of its own
+/// (super-twisting) has none, and the Jacobians then read NaN. Terminal and non-singular
+/// terminal sliding surfaces have no implementation: `⌈e⌋^γ` (0 < γ < 1) in the terminal
+/// surface and `⌈ė⌋^(2−γ)` in the non-singular terminal law's equivalent control are not
+/// differentiable at e = 0, respectively ė = 0, which includes the reference.
 ///
 /// `N` states, `R` reference entries (`yd[k]` the k-th derivative), `M` inputs, `Q` internal
 /// states. The internal state `q` is the one the law reads at the next [`step`]: before the

@@ -27,6 +27,10 @@
 //! their start. An adaptive controller's estimate θ̂ is an internal state, linearised with its
 //! unprojected update (inside the bounds, if any); an estimate whose regressors vanish at the
 //! operating point (a friction at rest) is a neutral mode, an eigenvalue 1 at every `dt`.
+//! Sliding mode is linearised in the linear region of its reaching law (a boundary layer
+//! inside its layer, `Tanh`; a relay at σ = 0 and super-twisting have none and read NaN);
+//! an integral surface's integral is an internal state (the offset `λ∫s₀ − s₀(x(0))`, one
+//! per output), advanced as `step` advances it. Terminal surfaces have no linearisation.
 //!
 //! [`max_stable_period`] is the smallest `dt` at which the spectral radius reaches 1.
 //! The spectral radius is not monotone in `dt` in general (a pole pair may leave the unit disc
