@@ -107,6 +107,22 @@ pub struct Arm {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coupled {}
 
+/// The chain in f32, as firmware would run it.
+#[sliding_mode(
+    reaching = normalized,
+    surface = integral,
+    float = f32,
+    state(x1, x2, x3),
+    input(u),
+    der(x1) = x2,
+    der(x2) = x3 + a * x1.sin(),
+    der(x3) = (2.0 + x1.cos()) * u - a * x3 * x2,
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct Chain32 {
+    pub a: f32,
+}
+
 const MOTOR: Motor = Motor {
     j: 1e-5,
     b: 1e-5,
@@ -461,4 +477,45 @@ fn laws_without_linearisation_read_nan() {
     let c = CoupledSlidingMode::new(Coupled {}, [], [SuperTwisting::new(1.0, 1.0); 2]);
     let lin = c.linearize(&[0.2, 0.1], &[0.5, 0.0, 0.3, 0.0], 1e-3);
     assert!(lin.du_dq.iter().flatten().all(|v| v.is_nan()), "{lin:?}");
+}
+
+/// The f32 controller linearises to the f64 one's Jacobians (to f32 rounding).
+#[test]
+fn f32_linearisation_matches_f64() {
+    let mut c64 =
+        ChainSlidingMode::new(Chain { a: 1.3 }, [4.0, 3.0], Tanh::new(3.0, 2.0)).with_lambda(5.0);
+    let mut c32 = Chain32SlidingMode::new(Chain32 { a: 1.3 }, [4.0, 3.0], Tanh::new(3.0, 2.0))
+        .with_lambda(5.0);
+    c64.set_internal_state(&[0.25]);
+    c32.set_internal_state(&[0.25]);
+    let (x, yd) = ([0.3, -0.2, 0.5], [0.1, 0.2, -0.3, 0.4]);
+    let l64 = c64.linearize(&x, &yd, 1e-2);
+    let l32 = c32.linearize(&x.map(|v| v as f32), &yd.map(|v| v as f32), 1e-2);
+    let wide = |m: &[[f32; 3]; 3]| m.map(|r| r.map(f64::from));
+    let pairs = [
+        (to_matrix(&l64.a), to_matrix(&wide(&l32.a))),
+        (
+            to_matrix(&l64.du_dx),
+            to_matrix(&[l32.du_dx[0].map(f64::from)]),
+        ),
+        (
+            to_matrix(&l64.du_dq),
+            to_matrix(&[[f64::from(l32.du_dq[0][0])]]),
+        ),
+        (
+            to_matrix(&l64.dq_dx),
+            to_matrix(&[l32.dq_dx[0].map(f64::from)]),
+        ),
+    ];
+    for (a, b) in pairs {
+        assert!(relative_difference(&a, &b) < 1e-5, "{a} {b}");
+    }
+    assert_eq!(l32.dq_dq, [[1.0]]);
+    let (rx, _) = c32.internal_rates(&x.map(|v| v as f32), &yd.map(|v| v as f32));
+    assert!(
+        relative_difference(
+            &to_matrix(&l64.dq_dx),
+            &to_matrix(&[rx[0].map(|v| 1e-2 * f64::from(v))])
+        ) < 1e-5
+    );
 }
