@@ -43,13 +43,20 @@ pub fn c_type(f: FloatTy) -> &'static str {
 }
 
 /// A C literal of type `f` for `v`: the shortest decimal that reads back as the same value
-/// (suffixed `f` for `float`), parenthesised when negative; `NAN`, `INFINITY` from `<math.h>`.
+/// (suffixed `f` for `float`), parenthesised when negative; `NAN`, `INFINITY` from `<math.h>`
+/// (cast to `double` in `double` code).
 pub fn c_literal(f: FloatTy, v: f64) -> String {
+    // `NAN` and `INFINITY` are `float` constants: in `double` code they are cast, so that
+    // no float → double promotion is left to the compiler (`-Wdouble-promotion` clean).
+    let special = match f {
+        FloatTy::F64 => ["((double)NAN)", "((double)INFINITY)", "(-(double)INFINITY)"],
+        FloatTy::F32 => ["NAN", "INFINITY", "(-INFINITY)"],
+    };
     if v.is_nan() {
-        return "NAN".to_string();
+        return special[0].to_string();
     }
     if v.is_infinite() {
-        return if v > 0.0 { "INFINITY" } else { "(-INFINITY)" }.to_string();
+        return if v > 0.0 { special[1] } else { special[2] }.to_string();
     }
     let text = match f {
         FloatTy::F64 => format!("{v:?}"),
@@ -179,6 +186,10 @@ mod tests {
         assert_eq!(c_literal(FloatTy::F64, -0.5), "(-0.5)");
         assert_eq!(c_literal(FloatTy::F32, 0.1), "0.1f");
         assert_eq!(c_literal(FloatTy::F32, 1.0), "1.0f");
-        assert_eq!(c_literal(FloatTy::F64, f64::NEG_INFINITY), "(-INFINITY)");
+        assert_eq!(
+            c_literal(FloatTy::F64, f64::NEG_INFINITY),
+            "(-(double)INFINITY)"
+        );
+        assert_eq!(c_literal(FloatTy::F32, f64::NEG_INFINITY), "(-INFINITY)");
     }
 }

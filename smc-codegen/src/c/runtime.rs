@@ -829,8 +829,8 @@ const INPUT_LIMIT: &str = "\
  * as is and not remembered) and reset (forgets the last input). */
 static inline $T $P_input_limit_apply($P_input_limit *s, const $P_input_limit_gains *c, $T u0, $T dt)
 {
-    const $T lo = isnan(c->lo) ? -INFINITY : c->lo;
-    const $T hi = isnan(c->hi) ? INFINITY : c->hi;
+    const $T lo = isnan(c->lo) ? -($T)INFINITY : c->lo;
+    const $T hi = isnan(c->hi) ? ($T)INFINITY : c->hi;
     $T u;
     if (!isfinite(u0)) {
         return u0;
@@ -923,7 +923,7 @@ static inline void $P_command_filter_state(const $P_command_filter *f, $T *value
 
 static inline $T $P_command_filter_rate_limit(const $P_command_filter_gains *c)
 {
-    return c->rate_limit > L(0.0) ? c->rate_limit : INFINITY;
+    return c->rate_limit > L(0.0) ? c->rate_limit : ($T)INFINITY;
 }
 
 /* Exact propagation of the linear filter over h, in deviation from a held target. */
@@ -1012,8 +1012,8 @@ static inline void $P_command_filter_substep(const $P_command_filter_gains *c, $
 
 static inline void $P_command_filter_step($P_command_filter *f, const $P_command_filter_gains *c, $T x_c0, $T dt)
 {
-    const $T lo = isnan(c->lo) ? -INFINITY : c->lo;
-    const $T hi = isnan(c->hi) ? INFINITY : c->hi;
+    const $T lo = isnan(c->lo) ? -($T)INFINITY : c->lo;
+    const $T hi = isnan(c->hi) ? ($T)INFINITY : c->hi;
     $T target;
     $T d1;
     $T q2;
@@ -1174,7 +1174,7 @@ static inline int $P_solve_{m}(const $T b[{m}][{m}], const $T r[{m}], $T min_rat
     ratio = $P_eliminate_{m}(b, x);
     if (!(isfinite(ratio) && ratio >= min_ratio)) {{
         int weakest = 0;
-        $T smallest = INFINITY;
+        $T smallest = ($T)INFINITY;
         for (i = 0; i < {m}; i++) {{
             $T s = L(0.0);
             for (j = 0; j < {m}; j++) {{
