@@ -40,6 +40,55 @@
 //! instability narrower than the grid's 4.9 % spacing can be missed. [`error_system_modes`]
 //! gives the continuous-time modes (natural frequency, damping) behind the verdict, and
 //! [`design`] chooses gains (and Lyapunov weights, filter constants) that pass it.
+//!
+//! # Example: the flexible joint of issue 9
+//!
+//! The analytic law with gains 10 is certified in continuous time, but its error system has a
+//! lightly damped pair near `K/I = 226 rad/s`, and the zero-order hold of a 1 kHz loop
+//! destabilises it; 10 kHz is fine, and designed weights make 1 kHz stable with margin:
+//!
+//! ```
+//! use smc_runtime::{Linearization, backstepping};
+//! use smc_sim::sampled::{self, design};
+//!
+//! #[backstepping(
+//!     state(x1, x2, x3, x4),
+//!     input(u),
+//!     der(x1) = x2,
+//!     der(x2) = -(mgl / il) * x1.sin() - (k / il) * (x1 - x3),
+//!     der(x3) = x4,
+//!     der(x4) = (k / jm) * (x1 - x3) + u / jm,
+//! )]
+//! #[derive(Clone, Copy, Debug)]
+//! pub struct Joint { pub il: f64, pub jm: f64, pub mgl: f64, pub k: f64 }
+//!
+//! let plant = Joint { il: 0.031, jm: 0.004, mgl: 0.8, k: 7.0 };
+//! let ctrl = JointBackstepping::new(plant, [10.0; 4]);
+//! let yd = [0.5, 0.0, 0.0, 0.0, 0.0]; // held: yd_k = 0 for k ≥ 1
+//! let (x, _u) = ctrl.reference_state(&yd); // the equilibrium on the reference
+//!
+//! // The continuous-time modes: a pair −10 ± 225.8i rad/s, ζ = 0.044.
+//! let modes = sampled::error_system_modes(&ctrl, &x, &yd);
+//! let worst = modes.iter().fold(f64::INFINITY, |a, m| a.min(m.damping));
+//! assert!((worst - 0.044).abs() < 0.001);
+//!
+//! // Sampled: unstable at 1 kHz, stable at 10 kHz; the limit is 0.817 ms.
+//! assert!(sampled::spectral_radius(&ctrl, &x, &yd, 1e-3) > 1.0);
+//! assert!(sampled::spectral_radius(&ctrl, &x, &yd, 1e-4) < 1.0);
+//! let t_max = sampled::max_stable_period(&ctrl, &x, &yd);
+//! assert!((t_max - 0.817e-3).abs() < 0.001e-3);
+//! // With a one-sample computation delay the limit is a third of that.
+//! let t_delay = sampled::max_stable_period_with(&ctrl, &x, &yd, sampled::Delay::OneSample);
+//! assert!(t_delay < 0.4 * t_max);
+//!
+//! // Gains that survive 1 kHz: every error pole at real part −10 rad/s, stable to 2 ms or more.
+//! let intent = design::Intent::new(design::Target::Bandwidth(10.0), 1e-3);
+//! let d = design::analytic(|k, c| JointBackstepping::new(plant, *k).with_weights(*c), &yd, &intent)
+//!     .expect("a bandwidth of 10 rad/s is reachable at 1 kHz");
+//! assert!(d.spectral_radius < 1.0 && d.max_stable_period >= 2e-3);
+//! let designed = JointBackstepping::new(plant, d.gains).with_weights(d.weights);
+//! assert!(sampled::spectral_radius(&designed, &x, &yd, 1e-3) < 1.0);
+//! ```
 
 pub mod design;
 
