@@ -111,6 +111,47 @@ fn occurrence(m: &Model, i: usize, s: Sym) -> Span {
         .unwrap_or_else(|| syn::spanned::Spanned::span(&m.der_src[i]))
 }
 
+/// The names the messages give the drift and the input gain of `f + g·x_{i+1}`: `f` and `g`,
+/// unless the plant itself uses those names (then `f₀`, `g₀`), so that `f + g·f` never reads
+/// as the plant's own symbols.
+fn placeholders(m: &Model) -> (&'static str, &'static str) {
+    let used = |name: &str| {
+        m.states
+            .iter()
+            .chain(&m.inputs)
+            .chain(&m.params)
+            .any(|s| s.ident == name)
+    };
+    if used("f") || used("g") {
+        ("f₀", "g₀")
+    } else {
+        ("f", "g")
+    }
+}
+
+/// The order of the states in which the plant would be a chain, when the listed order is not:
+/// the last state is the only one whose derivative contains the input, each earlier one the
+/// only remaining state whose derivative contains the next. `None` when no such unique
+/// order exists or it is the listed one.
+fn chain_order(m: &Model, u: Sym) -> Option<Vec<usize>> {
+    let n = m.states.len();
+    let deps: Vec<Vec<Sym>> = m.der.iter().map(|&d| m.graph.free_symbols(d)).collect();
+    let mut chain = Vec::with_capacity(n);
+    let mut driver = u;
+    let mut left: Vec<usize> = (0..n).collect();
+    while !left.is_empty() {
+        let mut driven = left.iter().filter(|&&j| deps[j].contains(&driver));
+        let (Some(&j), None) = (driven.next(), driven.next()) else {
+            return None;
+        };
+        chain.push(j);
+        left.retain(|&k| k != j);
+        driver = m.states[j].sym;
+    }
+    chain.reverse();
+    (chain != (0..n).collect::<Vec<_>>()).then_some(chain)
+}
+
 /// Checks strict-feedback form and extracts `f_i`, `g_i`:
 /// `der(x_i)` may depend on `x_1..x_{i+1}` only and is affine in `x_{i+1}` (the input for
 /// the last state) with a coefficient `g_i` that is not identically zero.
@@ -125,6 +166,7 @@ pub fn strict_feedback(m: &mut Model, cx: &mut Ctxt) -> Option<StrictFeedback> {
     }
     let u = m.inputs[0].sym;
     let uname = m.inputs[0].ident.to_string();
+    let (pf, pg) = placeholders(m);
     let smp = sampler(m);
     let mut f = Vec::with_capacity(n);
     let mut gs = Vec::with_capacity(n);
@@ -207,7 +249,7 @@ pub fn strict_feedback(m: &mut Model, cx: &mut Ctxt) -> Option<StrictFeedback> {
             cx.error_at(
                 occurrence(m, i, next),
                 format!(
-                    "`der({state})` must be affine in `{next_name}` ({what}): write it as f + g·{next_name} with f and g \
+                    "`der({state})` must be affine in `{next_name}` ({what}): write it as {pf} + {pg}·{next_name} with {pf} and {pg} \
                      depending on {} only, but `{next_name}` enters nonlinearly here",
                     list(m.states[..=i].iter().map(|s| s.ident.to_string()))
                 ),
@@ -226,11 +268,11 @@ pub fn strict_feedback(m: &mut Model, cx: &mut Ctxt) -> Option<StrictFeedback> {
             let msg = if i + 1 < n {
                 format!(
                     "`der({state})` does not depend on `{next_name}`: in strict-feedback form each derivative is driven by the \
-                     next state, `der({state}) = f + g·{next_name}` with g not identically zero"
+                     next state, `der({state}) = {pf} + {pg}·{next_name}` with {pg} not identically zero"
                 )
             } else {
                 format!(
-                    "the input `{uname}` does not enter `der({state})`: the last derivative must read f + g·{uname} with g not \
+                    "the input `{uname}` does not enter `der({state})`: the last derivative must read {pf} + {pg}·{uname} with {pg} not \
                      identically zero"
                 )
             };
@@ -241,6 +283,21 @@ pub fn strict_feedback(m: &mut Model, cx: &mut Ctxt) -> Option<StrictFeedback> {
         passed[i] = ok;
         f.push(fi);
         gs.push(gi);
+    }
+    if !all_ok && let Some(chain) = chain_order(m, u) {
+        let names: Vec<String> = chain
+            .iter()
+            .map(|&j| m.states[j].ident.to_string())
+            .collect();
+        let names = format!("`state({})`", names.join(", "));
+        cx.error_spanned(
+                &m.states[0].ident,
+                format!(
+                    "the states may be listed out of chain order: the derivatives read as the chain {names} (each \
+                     derivative driven by the next state, the input `{uname}` in the last); list them in that order \
+                     in `state(..)`"
+                ),
+            );
     }
     // der(x_i) is differentiated n − i times (1-based i) by the design.
     let order: Vec<usize> = (0..n).map(|i| n - 1 - i).collect();
