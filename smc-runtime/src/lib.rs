@@ -229,6 +229,29 @@
 //! assert_eq!(TwoAxisSlidingMode::<Saturation<f64>>::INTERNAL_DYNAMICS, 0);
 //! ```
 //!
+//! # The plant's expressions
+//!
+//! The right-hand sides of `der(..)`, `output = ..` and `let` items are real-valued
+//! expressions, read as mathematics, not as Rust:
+//!
+//! - `+ − * /`, unary `−`, parentheses; numbers are real (`1 / 1000` is 0.001, not Rust's
+//!   integer division) and must be finite;
+//! - the states, the inputs, the struct's fields, and names bound by earlier
+//!   `let name = expr` items (inlined on the expression graph: they cost nothing);
+//! - functions as methods `x.sin()`, calls `sin(x)` or paths `f64::sin(x)`: `sin`, `cos`,
+//!   `tan`, `exp`, `ln`, `sqrt`, `abs`, `signum`, `tanh`, `atan`, `atan2`, `powi` (an integer
+//!   literal exponent), `powf`, `recip`, `min`, `max`, `clamp`, `mul_add`, `hypot`, and
+//!   `sat(x)` (clamp to [−1, 1]);
+//! - a mass-matrix form for a group of states, `der([w1, w2]) = solve([[m11, m12], [m21,
+//!   m22]], [r1, r2])`: the derivatives are M⁻¹·rhs, inverted in closed form up to 4 × 4.
+//!
+//! Forms that are not defined everywhere are refused, not simplified away: `0 / 0`, `0 · ∞`,
+//! and a zero multiplying or dividing an expression that can be infinite or vanish (so
+//! `(m − m) / m` is an error, not 0). An item may nest 64 levels deep and chain 8192
+//! operators; beyond that, name parts with `let`. Every mistake in the plant is a compile
+//! error on its tokens; a plant whose names do not resolve is reported for its names first and
+//! checked for its structure once they do.
+//!
 //! # The runtime
 //!
 //! | module | what | literature |
