@@ -591,12 +591,24 @@ impl<'a> Lowerer<'a> {
                             .to_string(),
                     )
                 } else if lz && !nonzero_constant {
-                    Some(
+                    // A numerator written as an expression cancelled: say so, since the usual
+                    // cause is a sign or a factor that removed a term the user meant to keep
+                    // (an input, say), not a zero they meant to write.
+                    let cancelled = !matches!(strip_parens(&b.left), Expr::Lit(_));
+                    Some(if cancelled {
+                        "this quotient is 0 divided by an expression that can vanish: its numerator \
+                         cancels to 0 identically, and Rust evaluates 0/0 to NaN where the \
+                         denominator is 0 (the macro does not assume a field or a state is \
+                         nonzero), so it will not simplify the quotient to 0; if a term of the \
+                         numerator was meant to remain, check its signs and factors, otherwise \
+                         remove the quotient"
+                            .to_string()
+                    } else {
                         "this quotient is 0 divided by an expression that can vanish: Rust \
                          evaluates it to NaN where the denominator is 0, and the macro will not \
                          simplify it to 0; remove the term"
-                            .to_string(),
-                    )
+                            .to_string()
+                    })
                 } else {
                     None
                 };
@@ -842,4 +854,12 @@ fn int_literal(e: &Expr) -> Option<i64> {
             _ => return None,
         }
     }
+}
+
+/// `e` without the parentheses around it.
+fn strip_parens(mut e: &Expr) -> &Expr {
+    while let Expr::Paren(p) = e {
+        e = &p.expr;
+    }
+    e
 }
