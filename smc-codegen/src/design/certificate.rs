@@ -111,7 +111,7 @@ pub fn require(
             cx.error_at(
                 Span::call_site(),
                 format!(
-                    "the derivation of the {law} leaves the range of f64: products of the model's \
+                    "computing the {law} leaves the range of f64: products of the model's \
                      constants overflow or underflow it (beyond ±1.8e308 or below 2.2e-308), so \
                      neither the certificate check nor the generated code can compute the law. \
                      Rescale the model (choose units that bring its coefficients nearer 1). No \
