@@ -60,73 +60,324 @@ enum Kind {
     Other,
 }
 
+// Printed forms refer to their operands' forms instead of copying their text: a sum that
+// splices the terms of a nested sum (`a + (b − c)` reads `a + b − c`) keeps one reference to
+// it, so a chain of k nested sums costs O(k) to print, not O(k²) (a 2000-term sum whose
+// terms do not all meet at the top level is such a chain, 4000 nodes deep). The text is
+// written once, at the end, by [`write`], without recursion; the length every decision
+// needs (naming a shared subexpression past [`INLINE_LIMIT`]) is kept alongside.
+
+/// Index of a printed form in an [`Arena`]. A form never changes once built: a root that is
+/// renamed gets a new form (its name), and the forms built before keep the old one.
+type Ix = usize;
+
+/// The printed forms of one [`definitions`] or [`inline`] call.
+type Arena = Vec<Printed>;
+
+/// A piece of text.
+#[derive(Clone, Debug)]
+enum Part {
+    Lit(String),
+    /// The whole text of a printed form.
+    Ref(Ix),
+    /// A product written in place (the body of a scaled term).
+    Factors(Box<Factors>),
+}
+
+/// Text as pieces, with its length in characters.
+#[derive(Clone, Debug)]
+struct Rope {
+    parts: Vec<Part>,
+    len: usize,
+}
+
+impl Rope {
+    fn lit(s: String) -> Rope {
+        let len = s.chars().count();
+        Rope {
+            parts: vec![Part::Lit(s)],
+            len,
+        }
+    }
+
+    fn push_lit(&mut self, s: &str) {
+        self.len += s.chars().count();
+        self.parts.push(Part::Lit(s.to_string()));
+    }
+
+    fn push(&mut self, r: Rope) {
+        self.len += r.len;
+        self.parts.extend(r.parts);
+    }
+
+    fn factors(f: Factors, a: &Arena) -> Rope {
+        let len = f.len(a);
+        Rope {
+            parts: vec![Part::Factors(Box::new(f))],
+            len,
+        }
+    }
+
+    /// The literal text of a rope that is one literal.
+    fn as_lit(&self) -> Option<&str> {
+        match self.parts.as_slice() {
+            [Part::Lit(s)] => Some(s),
+            _ => None,
+        }
+    }
+}
+
 /// A product as lists of factors, so products nest without parentheses
 /// (`a·(b/c) → a·b/c`); each factor's text already binds at least as tightly as
-/// [`FACTOR_MIN`].
+/// [`FACTOR_MIN`]. The lists keep the order factors were met in; the text lists them by
+/// [`Kind`] (a stable sort, so a product spliced into another sorts as part of it).
 #[derive(Clone, Debug, Default)]
 struct Factors {
-    num: Vec<(Kind, String)>,
-    den: Vec<(Kind, String)>,
+    num: Vec<(Kind, Rope)>,
+    den: Vec<(Kind, Rope)>,
 }
 
 impl Factors {
-    fn text(&self) -> String {
-        let list = |v: &[(Kind, String)]| {
-            let mut v = v.to_vec();
-            v.sort_by_key(|f| f.0);
-            v.into_iter().map(|f| f.1).collect::<Vec<_>>().join("·")
+    /// The length of [`Factors::text`]: `n`, `n/d` or `n/(d·…)`, factors joined by `·`.
+    fn len(&self, _a: &Arena) -> usize {
+        let list = |v: &[(Kind, Rope)]| {
+            v.iter().map(|f| f.1.len).sum::<usize>() + v.len().saturating_sub(1)
         };
         let n = if self.num.is_empty() {
-            "1".to_string()
+            1
         } else {
             list(&self.num)
         };
         match self.den.len() {
             0 => n,
-            1 => format!("{n}/{}", self.den[0].1),
-            _ => format!("{n}/({})", list(&self.den)),
+            1 => n + 1 + self.den[0].1.len,
+            _ => n + 3 + list(&self.den),
         }
     }
 
-    fn printed(self) -> Printed {
-        let text = self.text();
+    fn printed(self, a: &Arena) -> Printed {
+        let len = self.len(a);
         Printed {
-            text,
             prec: Prec::Product,
-            terms: None,
-            factors: Some(self),
+            len,
+            form: Form::Factors(self),
         }
     }
 }
 
-/// Printed text, its precedence, and the parts a parent may splice in: the signed terms of
-/// an unnamed sum (`a + (b − c)` reads `a + b − c`) and the factors of an unnamed product.
+/// One item of a sum: a signed term, or the terms of a nested sum, their signs flipped or
+/// not.
+#[derive(Clone, Debug)]
+enum Item {
+    Term(bool, Rope),
+    Splice(Ix, bool),
+}
+
+/// The signed terms of a sum, with what its length needs: the number of terms (a nested
+/// sum's spliced terms counted one by one), whether the first is negative, and the length
+/// of the terms' bodies.
+#[derive(Clone, Debug, Default)]
+struct Terms {
+    items: Vec<Item>,
+    count: usize,
+    first_neg: bool,
+    body_len: usize,
+}
+
+impl Terms {
+    fn term(&mut self, neg: bool, body: Rope) {
+        if self.count == 0 {
+            self.first_neg = neg;
+        }
+        self.count += 1;
+        self.body_len += body.len;
+        self.items.push(Item::Term(neg, body));
+    }
+
+    /// The terms of the sum `at` (with signs flipped when `flip`).
+    fn splice(&mut self, a: &Arena, at: Ix, flip: bool) {
+        let Form::Terms(inner) = &a[at].form else {
+            unreachable!("only sums are spliced")
+        };
+        if self.count == 0 {
+            self.first_neg = inner.first_neg ^ flip;
+        }
+        self.count += inner.count;
+        self.body_len += inner.body_len;
+        self.items.push(Item::Splice(at, flip));
+    }
+
+    /// `a − b + c`: a leading `−` on a negative first term, ` + ` or ` − ` before the others.
+    fn len(&self) -> usize {
+        self.body_len + 3 * self.count.saturating_sub(1) + usize::from(self.first_neg)
+    }
+
+    fn printed(self) -> Printed {
+        Printed {
+            prec: Prec::Sum,
+            len: self.len(),
+            form: Form::Terms(self),
+        }
+    }
+}
+
+/// What a printed form is made of: the parts a parent may splice in are kept apart (the
+/// terms of an unnamed sum, the factors of an unnamed product).
+#[derive(Clone, Debug)]
+enum Form {
+    Rope(Rope),
+    Terms(Terms),
+    Factors(Factors),
+}
+
+/// A printed form: its precedence, its length in characters, and what it is made of.
 #[derive(Clone, Debug)]
 struct Printed {
-    text: String,
     prec: Prec,
-    terms: Option<Vec<(bool, String)>>,
-    factors: Option<Factors>,
+    len: usize,
+    form: Form,
 }
 
 impl Printed {
     fn atom(text: String) -> Printed {
+        let r = Rope::lit(text);
         Printed {
-            text,
             prec: Prec::Atom,
-            terms: None,
-            factors: None,
+            len: r.len,
+            form: Form::Rope(r),
         }
     }
 
-    /// The text, parenthesized unless it binds at least as tightly as `min`.
-    fn at(&self, min: Prec) -> String {
+    /// The text, as one string (for the small forms of numbers).
+    fn text(&self) -> String {
+        let mut s = String::new();
+        write(&[], Task::Form(self), &mut s);
+        s
+    }
+
+    /// The text of a form that refers to no other form, parenthesized unless it binds at
+    /// least as tightly as `min`.
+    fn at_text(&self, min: Prec) -> String {
         if self.prec < min {
-            format!("({})", self.text)
+            format!("({})", self.text())
         } else {
-            self.text.clone()
+            self.text()
         }
     }
+}
+
+/// The text of the form `at`, parenthesized unless it binds at least as tightly as `min`.
+fn at(a: &Arena, i: Ix, min: Prec) -> Rope {
+    let len = a[i].len;
+    if a[i].prec < min {
+        Rope {
+            parts: vec![
+                Part::Lit("(".to_string()),
+                Part::Ref(i),
+                Part::Lit(")".to_string()),
+            ],
+            len: len + 2,
+        }
+    } else {
+        Rope {
+            parts: vec![Part::Ref(i)],
+            len,
+        }
+    }
+}
+
+/// A step of [`write`].
+enum Task<'a> {
+    Str(&'a str),
+    Rope(&'a Rope),
+    Form(&'a Printed),
+    Terms(&'a Terms, bool, bool),
+    Factors(&'a Factors),
+}
+
+/// Writes the text of `start` to `out`, with an explicit stack (forms nest as deep as the
+/// DAG).
+fn write<'a>(a: &'a [Printed], start: Task<'a>, out: &mut String) {
+    let mut stack = vec![start];
+    let mut list: Vec<Task<'a>> = Vec::new();
+    while let Some(t) = stack.pop() {
+        match t {
+            Task::Str(s) => out.push_str(s),
+            Task::Rope(r) => stack.extend(r.parts.iter().rev().map(|p| match p {
+                Part::Lit(s) => Task::Str(s),
+                Part::Ref(i) => Task::Form(&a[*i]),
+                Part::Factors(f) => Task::Factors(f),
+            })),
+            Task::Form(p) => stack.push(match &p.form {
+                Form::Rope(r) => Task::Rope(r),
+                Form::Terms(ts) => Task::Terms(ts, false, true),
+                Form::Factors(f) => Task::Factors(f),
+            }),
+            Task::Terms(ts, flip, first) => {
+                for (j, item) in ts.items.iter().enumerate().rev() {
+                    let first = first && j == 0;
+                    match item {
+                        Item::Term(neg, body) => {
+                            stack.push(Task::Rope(body));
+                            stack.push(Task::Str(match (first, *neg ^ flip) {
+                                (true, false) => "",
+                                (true, true) => "−",
+                                (false, false) => " + ",
+                                (false, true) => " − ",
+                            }));
+                        }
+                        Item::Splice(i, f) => {
+                            let Form::Terms(inner) = &a[*i].form else {
+                                unreachable!("only sums are spliced")
+                            };
+                            stack.push(Task::Terms(inner, flip ^ f, first));
+                        }
+                    }
+                }
+            }
+            Task::Factors(f) => {
+                let sorted = |v: &'a [(Kind, Rope)]| {
+                    let mut v: Vec<&'a (Kind, Rope)> = v.iter().collect();
+                    v.sort_by_key(|f| f.0);
+                    v
+                };
+                let join = |list: &mut Vec<Task<'a>>, v: Vec<&'a (Kind, Rope)>| {
+                    for (j, f) in v.into_iter().enumerate() {
+                        if j > 0 {
+                            list.push(Task::Str("·"));
+                        }
+                        list.push(Task::Rope(&f.1));
+                    }
+                };
+                list.clear();
+                if f.num.is_empty() {
+                    list.push(Task::Str("1"));
+                } else {
+                    join(&mut list, sorted(&f.num));
+                }
+                match f.den.len() {
+                    0 => {}
+                    1 => {
+                        list.push(Task::Str("/"));
+                        list.push(Task::Rope(&f.den[0].1));
+                    }
+                    _ => {
+                        list.push(Task::Str("/("));
+                        join(&mut list, sorted(&f.den));
+                        list.push(Task::Str(")"));
+                    }
+                }
+                stack.extend(list.drain(..).rev());
+            }
+        }
+    }
+}
+
+/// The text of the form `i`.
+fn text_of(a: &Arena, i: Ix) -> String {
+    let mut s = String::with_capacity(a[i].len);
+    write(a, Task::Form(&a[i]), &mut s);
+    s
 }
 
 fn superscript(n: i64) -> String {
@@ -168,18 +419,19 @@ fn decimal_text(n: i64, d: i64) -> String {
 /// A magnitude `|n|` as factors (`p` over `q` for a fraction), or one atom.
 fn magnitude(n: Num) -> Factors {
     let mut f = Factors::default();
+    let lit = |s: String| (Kind::Number, Rope::lit(s));
     match n.abs() {
-        Num::Rat(r) if r.is_integer() => f.num.push((Kind::Number, r.numer().to_string())),
-        Num::Rat(r) if decimal_denominator(r.denom()) => f
-            .num
-            .push((Kind::Number, decimal_text(r.numer(), r.denom()))),
+        Num::Rat(r) if r.is_integer() => f.num.push(lit(r.numer().to_string())),
+        Num::Rat(r) if decimal_denominator(r.denom()) => {
+            f.num.push(lit(decimal_text(r.numer(), r.denom())))
+        }
         Num::Rat(r) => {
             if r.numer() != 1 {
-                f.num.push((Kind::Number, r.numer().to_string()));
+                f.num.push(lit(r.numer().to_string()));
             }
-            f.den.push((Kind::Number, r.denom().to_string()));
+            f.den.push(lit(r.denom().to_string()));
         }
-        Num::F64(x) => f.num.push((Kind::Number, float_text(x))),
+        Num::F64(x) => f.num.push(lit(float_text(x))),
     }
     f
 }
@@ -199,55 +451,37 @@ fn float_text(x: f64) -> String {
 fn number(n: Num) -> Printed {
     let mag = magnitude(n);
     let body = if mag.den.is_empty() && mag.num.len() == 1 {
-        Printed::atom(mag.num[0].1.clone())
+        Printed::atom(mag.num[0].1.as_lit().unwrap_or_default().to_string())
     } else {
-        mag.printed()
+        mag.printed(&Vec::new())
     };
     if n.is_negative() {
-        let text = format!("−{}", body.at(TERM_MIN));
-        Printed {
-            terms: Some(vec![(true, body.at(TERM_MIN))]),
-            text,
-            prec: Prec::Sum,
-            factors: None,
-        }
+        let mut t = Terms::default();
+        t.term(true, Rope::lit(body.at_text(TERM_MIN)));
+        t.printed()
     } else {
         body
     }
 }
 
-fn join(items: &[(bool, String)]) -> String {
-    let mut s = String::new();
-    for (neg, body) in items {
-        if s.is_empty() {
-            if *neg {
-                s.push('−');
-            }
-        } else {
-            s.push_str(if *neg { " − " } else { " + " });
-        }
-        s.push_str(body);
-    }
-    s
-}
-
 /// `|k|·t` as factors, splicing the factors of an unnamed product `t`.
-fn scaled(k: Num, t: &Printed) -> Factors {
+fn scaled(a: &Arena, k: Num, t: Ix) -> Factors {
     let mut f = magnitude(k);
-    if f.den.is_empty() && f.num.len() == 1 && f.num[0].1 == "1" {
+    if f.den.is_empty() && f.num.len() == 1 && f.num[0].1.as_lit() == Some("1") {
         f.num.clear();
     }
-    match &t.factors {
-        Some(tf) => {
+    match &a[t].form {
+        Form::Factors(tf) => {
             f.num.extend(tf.num.iter().cloned());
             f.den.extend(tf.den.iter().cloned());
         }
-        None => f.num.push((Kind::Other, t.at(FACTOR_MIN))),
+        _ => f.num.push((Kind::Other, at(a, t, FACTOR_MIN))),
     }
     f
 }
 
-fn render(g: &Graph, id: Id, text: &FxHashMap<Id, Printed>) -> Printed {
+/// The printed form of `id`, whose operands' forms are `text[child]` in `a`.
+fn render(g: &Graph, id: Id, a: &Arena, text: &FxHashMap<Id, Ix>) -> Printed {
     match g.node(id) {
         Node::Num(n) => number(*n),
         Node::Sym(s) => Printed::atom(g.sym_name(*s).to_string()),
@@ -255,48 +489,35 @@ fn render(g: &Graph, id: Id, text: &FxHashMap<Id, Printed>) -> Printed {
             if c.is_zero() && ts.len() == 1 {
                 // A scaled node k·t.
                 let (t, k) = ts[0];
-                let f = scaled(k, &text[&t]);
-                let body = f.printed();
+                let f = scaled(a, k, text[&t]);
                 if k.is_negative() {
-                    let b = body.at(TERM_MIN);
-                    return Printed {
-                        text: format!("−{b}"),
-                        prec: Prec::Sum,
-                        terms: Some(vec![(true, b)]),
-                        factors: None,
-                    };
+                    let mut terms = Terms::default();
+                    terms.term(true, Rope::factors(f, a));
+                    return terms.printed();
                 }
-                return body;
+                return f.printed(a);
             }
-            let mut items: Vec<(bool, String)> = Vec::new();
+            let mut terms = Terms::default();
             for (t, k) in ts.iter() {
-                let tt = &text[t];
-                match (&tt.terms, k.abs().is_one()) {
-                    (Some(inner), true) => items.extend(
-                        inner
-                            .iter()
-                            .map(|(neg, b)| (*neg ^ k.is_negative(), b.clone())),
-                    ),
-                    (_, true) => items.push((k.is_negative(), tt.at(TERM_MIN))),
+                let ti = text[t];
+                match (&a[ti].form, k.abs().is_one()) {
+                    (Form::Terms(_), true) => terms.splice(a, ti, k.is_negative()),
+                    (_, true) => terms.term(k.is_negative(), at(a, ti, TERM_MIN)),
                     (_, false) => {
-                        items.push((k.is_negative(), scaled(*k, tt).printed().at(TERM_MIN)))
+                        // A product binds at least as tightly as a term.
+                        terms.term(k.is_negative(), Rope::factors(scaled(a, *k, ti), a))
                     }
                 }
             }
             if !c.is_zero() {
-                items.push((c.is_negative(), number(c.abs()).at(TERM_MIN)));
+                terms.term(c.is_negative(), Rope::lit(number(c.abs()).at_text(TERM_MIN)));
             }
-            Printed {
-                text: join(&items),
-                prec: Prec::Sum,
-                terms: Some(items),
-                factors: None,
-            }
+            terms.printed()
         }
         Node::Mul(fs) => {
             let mut f = Factors::default();
             for (b, e) in fs.iter() {
-                let bt = &text[b];
+                let bi = text[b];
                 let kind = if matches!(g.node(*b), Node::Sym(_)) {
                     Kind::Symbol
                 } else {
@@ -309,44 +530,61 @@ fn render(g: &Graph, id: Id, text: &FxHashMap<Id, Printed>) -> Printed {
                     (&mut f.num, &mut f.den, FACTOR_MIN)
                 };
                 if mag.is_one() {
-                    match &bt.factors {
-                        Some(bf) => {
+                    match &a[bi].form {
+                        Form::Factors(bf) => {
                             num.extend(bf.num.iter().cloned());
                             den.extend(bf.den.iter().cloned());
                         }
-                        None => num.push((kind, bt.at(min))),
+                        _ => num.push((kind, at(a, bi, min))),
                     }
                     continue;
                 }
-                let p = if mag == Rat::HALF {
-                    format!("√{}", bt.at(BASE_MIN))
-                } else if mag.is_integer() {
-                    format!("{}{}", bt.at(BASE_MIN), superscript(mag.numer()))
-                } else {
-                    format!("{}^({mag})", bt.at(BASE_MIN))
+                let mut p = Rope {
+                    parts: Vec::new(),
+                    len: 0,
                 };
+                if mag == Rat::HALF {
+                    p.push_lit("√");
+                    p.push(at(a, bi, BASE_MIN));
+                } else if mag.is_integer() {
+                    p.push(at(a, bi, BASE_MIN));
+                    p.push_lit(&superscript(mag.numer()));
+                } else {
+                    p.push(at(a, bi, BASE_MIN));
+                    p.push_lit(&format!("^({mag})"));
+                }
                 num.push((Kind::Other, p));
             }
             if f.den.is_empty() && f.num.len() == 1 {
                 // One factor: a power (x², √x) binds as a power.
-                let only = f.num[0].1.clone();
                 let single_power = fs.len() == 1 && !fs[0].1.is_one();
+                let len = f.len(a);
                 return Printed {
-                    text: only,
                     prec: if single_power {
                         Prec::Power
                     } else {
                         Prec::Product
                     },
-                    terms: None,
-                    factors: Some(f),
+                    len,
+                    form: Form::Factors(f),
                 };
             }
-            f.printed()
+            f.printed(a)
         }
         Node::Func(f, args) => {
-            let a: Vec<&str> = args.iter().map(|x| bare(&text[x])).collect();
-            Printed::atom(format!("{}({})", f.name(), a.join(", ")))
+            let mut r = Rope::lit(format!("{}(", f.name()));
+            for (j, x) in args.iter().enumerate() {
+                if j > 0 {
+                    r.push_lit(", ");
+                }
+                r.push(bare(a, text[x]));
+            }
+            r.push_lit(")");
+            Printed {
+                prec: Prec::Atom,
+                len: r.len,
+                form: Form::Rope(r),
+            }
         }
     }
 }
@@ -354,13 +592,20 @@ fn render(g: &Graph, id: Id, text: &FxHashMap<Id, Printed>) -> Printed {
 /// The text without the parentheses a reference to a name like `ṡ|u=0` carries for the
 /// reader (`(ṡ|u=0)/b`), where it stands alone anyway: in a call's argument list. Atoms
 /// start with a letter or digit otherwise.
-fn bare(p: &Printed) -> &str {
-    if p.prec == Prec::Atom
-        && let Some(inner) = p.text.strip_prefix('(').and_then(|t| t.strip_suffix(')'))
+fn bare(a: &Arena, i: Ix) -> Rope {
+    if a[i].prec == Prec::Atom
+        && let Form::Rope(r) = &a[i].form
+        && let Some(inner) = r
+            .as_lit()
+            .and_then(|t| t.strip_prefix('('))
+            .and_then(|t| t.strip_suffix(')'))
     {
-        return inner;
+        return Rope::lit(inner.to_string());
     }
-    &p.text
+    Rope {
+        parts: vec![Part::Ref(i)],
+        len: a[i].len,
+    }
 }
 
 /// `name` with every subscript digit read as an ASCII digit (`w₁` reads `w1`), to keep
@@ -431,7 +676,8 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
     }
     let is_root: HashSet<Id> = ids.iter().copied().collect();
     let base = helper_base(g, roots);
-    let mut text: FxHashMap<Id, Printed> = FxHashMap::default();
+    let mut arena: Arena = Vec::new();
+    let mut text: FxHashMap<Id, Ix> = FxHashMap::default();
     let mut named: FxHashMap<Id, String> = FxHashMap::default();
     let mut aux = 0;
     let mut out = String::new();
@@ -445,32 +691,36 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
             if text.contains_key(&dep) {
                 continue;
             }
-            let body = render(g, dep, &text);
+            let body = render(g, dep, &arena, &text);
             let shared = uses.get(&dep).copied().unwrap_or(0) >= 2;
-            if dep != *id
-                && !is_root.contains(&dep)
-                && shared
-                && body.text.chars().count() > INLINE_LIMIT
-            {
+            arena.push(body);
+            let bi = arena.len() - 1;
+            if dep != *id && !is_root.contains(&dep) && shared && arena[bi].len > INLINE_LIMIT {
                 aux += 1;
                 let h = format!("{base}{}", subscript(aux));
-                let _ = writeln!(out, "{h} = {}", body.text);
-                text.insert(dep, Printed::atom(h));
+                let _ = write!(out, "{h} = ");
+                write(&arena, Task::Form(&arena[bi]), &mut out);
+                out.push('\n');
+                arena.push(Printed::atom(h));
+                text.insert(dep, arena.len() - 1);
             } else {
-                text.insert(dep, body);
+                text.insert(dep, bi);
             }
         }
-        let _ = writeln!(out, "{name} = {}", text[id].text);
+        let _ = write!(out, "{name} = ");
+        write(&arena, Task::Form(&arena[text[id]]), &mut out);
+        out.push('\n');
         named.insert(*id, name.clone());
         // A named plain symbol or number keeps reading as itself (`y = theta`, then
-        // `theta − yd₀`, not `y − yd₀`).
+        // `theta − yd₀`, not `y − yd₀`). The forms built so far keep the quantity's text.
         if !matches!(g.node(*id), Node::Sym(_) | Node::Num(_)) {
             let reference = if name.contains(['/', '|']) {
                 format!("({name})")
             } else {
                 name.clone()
             };
-            text.insert(*id, Printed::atom(reference));
+            arena.push(Printed::atom(reference));
+            text.insert(*id, arena.len() - 1);
         }
     }
     out
@@ -478,12 +728,14 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
 
 /// Prints one expression inline (no naming), for messages and documentation.
 pub fn inline(g: &Graph, e: Id) -> String {
-    let mut text: FxHashMap<Id, Printed> = FxHashMap::default();
+    let mut arena: Arena = Vec::new();
+    let mut text: FxHashMap<Id, Ix> = FxHashMap::default();
     for id in g.reachable(&[e]) {
-        let t = render(g, id, &text);
-        text.insert(id, t);
+        let t = render(g, id, &arena, &text);
+        arena.push(t);
+        text.insert(id, arena.len() - 1);
     }
-    text[&e].text.clone()
+    text_of(&arena, text[&e])
 }
 
 /// Subscript digits (`k₁`, `yd₀`, `w₁₂`).
