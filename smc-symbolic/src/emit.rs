@@ -3,7 +3,7 @@
 //! parentheses that keep the same evaluation order), calls routed through a math-library
 //! path (libm in the generated code, so it builds without `std`).
 
-use proc_macro2::{Literal, TokenStream};
+use proc_macro2::{Delimiter, Group, Literal, Punct, Spacing, TokenStream, TokenTree};
 use quote::{format_ident, quote};
 
 use crate::graph::Sym;
@@ -97,35 +97,50 @@ impl Syntax for RustSyntax<'_, '_> {
     fn symbol(&self, s: Sym) -> TokenStream {
         (self.cfg.symbol)(s)
     }
-    fn paren(&self, a: &TokenStream) -> TokenStream {
-        quote!((#a))
+    fn paren(&self, a: TokenStream) -> TokenStream {
+        TokenTree::Group(Group::new(Delimiter::Parenthesis, a)).into()
     }
-    fn binary(&self, op: BinOp, a: &TokenStream, b: &TokenStream) -> TokenStream {
-        match op {
-            BinOp::Add => quote!(#a + #b),
-            BinOp::Sub => quote!(#a - #b),
-            BinOp::Mul => quote!(#a * #b),
-            BinOp::Div => quote!(#a / #b),
-        }
+    fn binary(&self, op: BinOp, mut a: TokenStream, b: TokenStream) -> TokenStream {
+        // `quote!(#a + #b)` without copying `a`: a chain of single-use sums grows in place.
+        let c = match op {
+            BinOp::Add => '+',
+            BinOp::Sub => '-',
+            BinOp::Mul => '*',
+            BinOp::Div => '/',
+        };
+        a.extend([TokenTree::Punct(Punct::new(c, Spacing::Alone))]);
+        a.extend([b]);
+        a
     }
-    fn neg(&self, a: &TokenStream) -> TokenStream {
+    fn neg(&self, a: TokenStream) -> TokenStream {
         quote!(-#a)
     }
-    fn call(&self, c: Call, args: &[TokenStream]) -> TokenStream {
+    fn call(&self, c: Call, args: Vec<TokenStream>) -> TokenStream {
         let f = format_ident!("{}", math_name(c, self.cfg.float));
         let path = if c == Call::Signum {
             &self.cfg.helpers
         } else {
             &self.cfg.libm
         };
-        quote!(#path::#f(#(#args),*))
+        let mut list = TokenStream::new();
+        for (j, a) in args.into_iter().enumerate() {
+            if j > 0 {
+                list.extend([TokenTree::Punct(Punct::new(',', Spacing::Alone))]);
+            }
+            list.extend([a]);
+        }
+        let mut call = quote!(#path::#f);
+        call.extend([TokenTree::Group(Group::new(Delimiter::Parenthesis, list))]);
+        call
     }
-    fn bind(&mut self, r: usize, value: &TokenStream, _used: bool) {
+    fn bind(&mut self, r: usize, value: TokenStream, _used: bool) {
         let n = self.register(r);
         let ty = self.cfg.float.tokens();
-        self.stmts.extend(quote!(let #n: #ty = #value;));
+        self.stmts.extend(quote!(let #n: #ty =));
+        self.stmts.extend([value]);
+        self.stmts.extend(quote!(;));
     }
-    fn bind_sincos(&mut self, s: usize, a: &TokenStream) {
+    fn bind_sincos(&mut self, s: usize, a: TokenStream) {
         let f = format_ident!(
             "{}",
             if self.cfg.float == FloatTy::F32 {

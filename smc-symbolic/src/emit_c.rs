@@ -84,18 +84,22 @@ impl Syntax for CSyntax<'_, '_> {
     fn symbol(&self, s: Sym) -> String {
         (self.cfg.symbol)(s)
     }
-    fn paren(&self, a: &String) -> String {
+    fn paren(&self, a: String) -> String {
         format!("({a})")
     }
-    fn binary(&self, op: BinOp, a: &String, b: &String) -> String {
-        format!("{a} {} {b}", op.symbol())
+    fn binary(&self, op: BinOp, mut a: String, b: String) -> String {
+        a.push(' ');
+        a.push_str(op.symbol());
+        a.push(' ');
+        a.push_str(&b);
+        a
     }
-    fn neg(&self, a: &String) -> String {
+    fn neg(&self, a: String) -> String {
         // The layout parenthesises every operand that is not an atom, so `a` never starts
         // with `-` (no `--`).
         format!("-{a}")
     }
-    fn call(&self, c: Call, args: &[String]) -> String {
+    fn call(&self, c: Call, args: Vec<String>) -> String {
         let f = if c == Call::Signum {
             self.cfg.signum
         } else {
@@ -103,7 +107,7 @@ impl Syntax for CSyntax<'_, '_> {
         };
         format!("{f}({})", args.join(", "))
     }
-    fn bind(&mut self, r: usize, value: &String, used: bool) {
+    fn bind(&mut self, r: usize, value: String, used: bool) {
         let (ind, ty, n) = (self.cfg.indent, c_type(self.cfg.float), self.register(r));
         self.stmts
             .push_str(&format!("{ind}const {ty} {n} = {value};\n"));
@@ -111,7 +115,7 @@ impl Syntax for CSyntax<'_, '_> {
             self.stmts.push_str(&format!("{ind}(void){n};\n"));
         }
     }
-    fn bind_sincos(&mut self, s: usize, a: &String) {
+    fn bind_sincos(&mut self, s: usize, a: String) {
         let (ind, ty) = (self.cfg.indent, c_type(self.cfg.float));
         let (sin, cos) = (
             math_name(Call::Sin, self.cfg.float),

@@ -37,8 +37,9 @@ impl BinOp {
 
 /// How one language writes the pieces of a program.
 pub(crate) trait Syntax {
-    /// Written code: tokens or text.
-    type Code: Clone;
+    /// Written code: tokens or text. Operands are handed over, not borrowed, so a printer
+    /// can append to the left operand in place (a chain of k single-use values costs O(k)).
+    type Code;
     /// The name bound to register `r`.
     fn register(&self, r: usize) -> Self::Code;
     /// A constant.
@@ -46,20 +47,19 @@ pub(crate) trait Syntax {
     /// An input of the program.
     fn symbol(&self, s: Sym) -> Self::Code;
     /// `(a)`
-    fn paren(&self, a: &Self::Code) -> Self::Code;
+    fn paren(&self, a: Self::Code) -> Self::Code;
     /// `a op b` (operands already parenthesised as needed).
-    fn binary(&self, op: BinOp, a: &Self::Code, b: &Self::Code) -> Self::Code;
+    fn binary(&self, op: BinOp, a: Self::Code, b: Self::Code) -> Self::Code;
     /// `-a`
-    fn neg(&self, a: &Self::Code) -> Self::Code;
+    fn neg(&self, a: Self::Code) -> Self::Code;
     /// `f(args)`
-    fn call(&self, c: Call, args: &[Self::Code]) -> Self::Code;
+    fn call(&self, c: Call, args: Vec<Self::Code>) -> Self::Code;
     /// Binds register `r` to `value`; `used` is false for a value nothing reads.
-    fn bind(&mut self, r: usize, value: &Self::Code, used: bool);
+    fn bind(&mut self, r: usize, value: Self::Code, used: bool);
     /// Binds `sin a` to register `s` and `cos a` to register `s + 1`.
-    fn bind_sincos(&mut self, s: usize, a: &Self::Code);
+    fn bind_sincos(&mut self, s: usize, a: Self::Code);
 }
 
-#[derive(Clone)]
 struct Expr<C> {
     code: C,
     prec: u8,
@@ -70,27 +70,29 @@ struct Expr<C> {
 /// valid after the bindings.
 pub(crate) fn layout<S: Syntax>(program: &Program, out: &mut S) -> Vec<S::Code> {
     let uses = program.uses();
-    let mut exprs: Vec<Option<Expr<S::Code>>> = vec![None; program.instrs.len()];
+    let mut exprs: Vec<Option<Expr<S::Code>>> = (0..program.instrs.len()).map(|_| None).collect();
     let atom = |code| Expr {
         code,
         prec: ATOM,
         depth: 0,
     };
-    let operand = |out: &S, exprs: &[Option<Expr<S::Code>>], o: &Operand| -> Expr<S::Code> {
+    // A value kept inline is used once: its reader takes it.
+    let operand = |out: &S, exprs: &mut [Option<Expr<S::Code>>], o: &Operand| -> Expr<S::Code> {
         match o {
-            Operand::Reg(r) => match &exprs[*r as usize] {
-                Some(e) => e.clone(),
+            Operand::Reg(r) => match exprs[*r as usize].take() {
+                Some(e) => e,
                 None => atom(out.register(*r as usize)),
             },
             Operand::Const(n) => atom(out.constant(n.to_f64())),
             Operand::Sym(s) => atom(out.symbol(*s)),
         }
     };
-    let paren = |out: &S, e: &Expr<S::Code>, need: bool| {
-        if need {
-            out.paren(&e.code)
+    // `e`, parenthesised when it binds less tightly than `min`.
+    let paren = |out: &S, e: Expr<S::Code>, min: u8| {
+        if e.prec < min {
+            out.paren(e.code)
         } else {
-            e.code.clone()
+            e.code
         }
     };
     let mut i = 0;
@@ -98,7 +100,8 @@ pub(crate) fn layout<S: Syntax>(program: &Program, out: &mut S) -> Vec<S::Code> 
         let ins = &program.instrs[i];
         let e = match ins {
             Instr::Add(a, b) | Instr::Sub(a, b) | Instr::Mul(a, b) | Instr::Div(a, b) => {
-                let (ea, eb) = (operand(out, &exprs, a), operand(out, &exprs, b));
+                let ea = operand(out, &mut exprs, a);
+                let eb = operand(out, &mut exprs, b);
                 let (op, prec) = match ins {
                     Instr::Add(..) => (BinOp::Add, SUM),
                     Instr::Sub(..) => (BinOp::Sub, SUM),
@@ -107,36 +110,39 @@ pub(crate) fn layout<S: Syntax>(program: &Program, out: &mut S) -> Vec<S::Code> 
                 };
                 // Left operand: parenthesise a looser one; right operand: also an equally
                 // tight one, so `a − (b + c)` and `a + (b + c)` keep their grouping.
-                let ta = paren(out, &ea, ea.prec < prec);
-                let tb = paren(out, &eb, eb.prec <= prec);
+                let depth = ea.depth.max(eb.depth) + 1;
+                let ta = paren(out, ea, prec);
+                let tb = paren(out, eb, prec + 1);
                 Expr {
-                    code: out.binary(op, &ta, &tb),
+                    code: out.binary(op, ta, tb),
                     prec,
-                    depth: ea.depth.max(eb.depth) + 1,
+                    depth,
                 }
             }
             Instr::Neg(a) => {
-                let ea = operand(out, &exprs, a);
-                let ta = paren(out, &ea, ea.prec < ATOM);
+                let ea = operand(out, &mut exprs, a);
+                let depth = ea.depth + 1;
+                let ta = paren(out, ea, ATOM);
                 Expr {
-                    code: out.neg(&ta),
+                    code: out.neg(ta),
                     prec: UNARY,
-                    depth: ea.depth + 1,
+                    depth,
                 }
             }
             Instr::Call(c, args) => {
-                let es: Vec<Expr<S::Code>> = args.iter().map(|o| operand(out, &exprs, o)).collect();
+                let es: Vec<Expr<S::Code>> =
+                    args.iter().map(|o| operand(out, &mut exprs, o)).collect();
                 let depth = es.iter().map(|e| e.depth).max().unwrap_or(0) + 1;
                 let codes: Vec<S::Code> = es.into_iter().map(|e| e.code).collect();
                 Expr {
-                    code: out.call(*c, &codes),
+                    code: out.call(*c, codes),
                     prec: ATOM,
                     depth,
                 }
             }
             Instr::SinCos(a) => {
-                let ea = operand(out, &exprs, a);
-                out.bind_sincos(i, &ea.code);
+                let ea = operand(out, &mut exprs, a);
+                out.bind_sincos(i, ea.code);
                 i += 2;
                 continue;
             }
@@ -148,14 +154,14 @@ pub(crate) fn layout<S: Syntax>(program: &Program, out: &mut S) -> Vec<S::Code> 
         if uses[i] == 1 && e.depth < MAX_DEPTH {
             exprs[i] = Some(e);
         } else {
-            out.bind(i, &e.code, uses[i] > 0);
+            out.bind(i, e.code, uses[i] > 0);
         }
         i += 1;
     }
     program
         .outputs
         .iter()
-        .map(|o| operand(out, &exprs, o).code)
+        .map(|o| operand(out, &mut exprs, o).code)
         .collect()
 }
 

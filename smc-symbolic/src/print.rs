@@ -510,7 +510,10 @@ fn render(g: &Graph, id: Id, a: &Arena, text: &FxHashMap<Id, Ix>) -> Printed {
                 }
             }
             if !c.is_zero() {
-                terms.term(c.is_negative(), Rope::lit(number(c.abs()).at_text(TERM_MIN)));
+                terms.term(
+                    c.is_negative(),
+                    Rope::lit(number(c.abs()).at_text(TERM_MIN)),
+                );
             }
             terms.printed()
         }
