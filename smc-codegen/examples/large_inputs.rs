@@ -7,7 +7,7 @@
 //! cargo run -p smc-codegen --example large_inputs -- three_2000_term # one case
 //! ```
 //!
-//! Dev profile: what a proc macro runs at. Each expansion runs on a thread with a 64 MiB
+//! `SMC_DUMP=path` writes the (last) expansion to `path`. Dev profile: what a proc macro runs at. Each expansion runs on a thread with a 64 MiB
 //! stack (rustc gives proc macros a large one; the 2 MiB case is `tests/robustness.rs`).
 
 use std::hash::{Hash, Hasher};
@@ -114,27 +114,45 @@ fn main() {
     } else {
         args
     };
-    println!("| case | expansion s | output chars | output hash |");
-    println!("|---|---:|---:|---|");
+    println!("| case | expansion s | model s | design s | emit s | output chars | output hash |");
+    println!("|---|---:|---:|---:|---:|---:|---|");
     for case in cases {
         let attr = attribute(&case);
-        let (secs, chars, hash) = std::thread::Builder::new()
+        let (secs, phases, chars, hash) = std::thread::Builder::new()
             .stack_size(64 << 20)
             .spawn(move || {
                 let attr = TokenStream::from_str(&attr).expect("tokens");
                 let item = TokenStream::from_str("pub struct P { pub p: f64 }").expect("item");
+                // The phases, timed on their own (a second expansion).
+                let st: syn::ItemStruct = syn::parse2(item.clone()).expect("struct");
+                let mut cx = smc_codegen::ctxt::Ctxt::new();
+                let mac = Macro::Backstepping;
+                let t0 = Instant::now();
+                let mut m = smc_codegen::model::build(attr.clone(), &st, &mac.keys(), &mut cx)
+                    .expect("model");
+                let t1 = Instant::now();
+                let d = smc_codegen::design::derive(&mut m, mac, &mut cx).expect("design");
+                let t2 = Instant::now();
+                drop(smc_codegen::emit::expand(&mut m, &d));
+                let t3 = Instant::now();
+                let phases = [t1 - t0, t2 - t1, t3 - t2].map(|d| d.as_secs_f64());
+                drop((m, d, cx));
                 let t0 = Instant::now();
                 let out = smc_codegen::expand(attr, item, Macro::Backstepping);
                 let secs = t0.elapsed().as_secs_f64();
                 let text = out.to_string();
                 assert!(!text.contains("compile_error"), "the macro rejected the plant");
+                if let Ok(path) = std::env::var("SMC_DUMP") {
+                    std::fs::write(path, &text).expect("SMC_DUMP");
+                }
                 let mut h = std::collections::hash_map::DefaultHasher::new();
                 text.hash(&mut h);
-                (secs, text.len(), h.finish())
+                (secs, phases, text.len(), h.finish())
             })
             .expect("thread")
             .join()
             .expect("expansion");
-        println!("| {case} | {secs:.3} | {chars} | {hash:016x} |");
+        let [pm, pd, pe] = phases;
+        println!("| {case} | {secs:.3} | {pm:.3} | {pd:.3} | {pe:.3} | {chars} | {hash:016x} |");
     }
 }

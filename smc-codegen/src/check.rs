@@ -68,7 +68,7 @@ pub fn smoothness(m: &Model, order: &[usize], checked: &[bool], design: &str, cx
                 let src = m
                     .src
                     .get(&node)
-                    .cloned()
+                    .map(|r| r.tokens())
                     .unwrap_or_else(|| m.der_src[i].clone());
                 let state = &m.states[i].ident;
                 let (why, hint) = if allowed == 0 {
@@ -323,7 +323,7 @@ pub fn first_nonsmooth(m: &Model) -> Option<(proc_macro2::TokenStream, Func)> {
     m.der.iter().find_map(|&d| {
         nonsmooth(&m.graph, d)
             .into_iter()
-            .find_map(|(node, f)| m.src.get(&node).cloned().map(|t| (t, f)))
+            .find_map(|(node, f)| m.src.get(&node).map(|r| (r.tokens(), f)))
     })
 }
 

@@ -55,8 +55,8 @@ pub struct Model {
     /// First occurrences of symbols in each output.
     pub output_occurrences: Vec<FxHashMap<Sym, Span>>,
     /// Spans of DAG nodes built from the user's expressions (first occurrence), so an error
-    /// underlines the whole subexpression.
-    pub src: FxHashMap<Id, TokenStream>,
+    /// underlines the whole subexpression (kept as a range; tokens only for a message).
+    pub src: FxHashMap<Id, SpanRange>,
     /// Options not consumed by the model (`method`, `surface`, …), for the macro.
     pub options: Vec<(Ident, Expr)>,
     /// Block sizes of `state([..], [..])`, in state order; `None` when the states were

@@ -668,7 +668,7 @@ fn chains(
                 // non-smooth function of the model.
                 let own = match &e {
                     smc_symbolic::DiffError::NotDifferentiable { node, func } => {
-                        m.src.get(node).cloned().map(|t| (t, *func))
+                        m.src.get(node).map(|r| (r.tokens(), *func))
                     }
                     _ => None,
                 };

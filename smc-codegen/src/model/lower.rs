@@ -4,7 +4,7 @@
 //! the DAG's constructors fold `0·x → 0` and `0/x → 0` (right inside the designs, where `x` is
 //! finite, but not for a user's `0.0 * (1.0 / 0.0)`, which Rust evaluates to NaN).
 
-use proc_macro2::{Span, TokenStream};
+use proc_macro2::Span;
 use smc_symbolic::{Domain, Func, FxHashMap, Graph, Id, Node, Num, Sym};
 use syn::{Expr, Ident};
 
@@ -139,7 +139,7 @@ pub(super) struct Lowerer<'a> {
     pub inputs: &'a [Named],
     pub params: &'a [Named],
     pub plant: String,
-    pub src: FxHashMap<Id, TokenStream>,
+    pub src: FxHashMap<Id, SpanRange>,
     pub occ: FxHashMap<Sym, Span>,
     pub cx: &'a mut Ctxt,
     pub context: String,
@@ -177,7 +177,7 @@ impl<'a> Lowerer<'a> {
     }
 
     fn record(&mut self, id: Id, r: SpanRange) {
-        self.src.entry(id).or_insert_with(|| r.tokens());
+        self.src.entry(id).or_insert(r);
     }
 
     /// Lowers `e`; every problem is reported in `cx`. `None` when `e` has an error.
