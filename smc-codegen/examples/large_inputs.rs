@@ -141,7 +141,10 @@ fn main() {
                 let out = smc_codegen::expand(attr, item, Macro::Backstepping);
                 let secs = t0.elapsed().as_secs_f64();
                 let text = out.to_string();
-                assert!(!text.contains("compile_error"), "the macro rejected the plant");
+                assert!(
+                    !text.contains("compile_error"),
+                    "the macro rejected the plant"
+                );
                 if let Ok(path) = std::env::var("SMC_DUMP") {
                     std::fs::write(path, &text).expect("SMC_DUMP");
                 }

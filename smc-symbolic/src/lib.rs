@@ -59,7 +59,7 @@ pub use func::{Func, Smoothness};
 pub use graph::{Graph, Id, Node, Sym};
 pub use hash::{FxHashMap, FxHasher};
 pub use num::{Num, Rat};
-pub use print::{definitions, fresh_name, given_line, inline, subscript};
+pub use print::{definitions, fresh_name, given_line, has_at_most_nodes, inline, subscript};
 pub use program::{Call, Instr, Operand, Program};
 pub use rng::SplitMix64;
 pub use taylor::Taylor;

@@ -690,10 +690,7 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
             let _ = writeln!(out, "{name} = {first}");
             continue;
         }
-        for dep in g.reachable(&[*id]) {
-            if text.contains_key(&dep) {
-                continue;
-            }
+        for dep in unprinted(g, *id, &text) {
             let body = render(g, dep, &arena, &text);
             let shared = uses.get(&dep).copied().unwrap_or(0) >= 2;
             arena.push(body);
@@ -726,6 +723,41 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
             text.insert(*id, arena.len() - 1);
         }
     }
+    out
+}
+
+/// `true` when at most `limit` nodes are reachable from `e` (the same count as
+/// `g.reachable(&[e]).len() <= limit`), without walking more than `limit + 1` of them: for
+/// choosing a print form of small expressions only, in a graph of any size.
+pub fn has_at_most_nodes(g: &Graph, e: Id, limit: usize) -> bool {
+    let mut seen: HashSet<Id> = HashSet::new();
+    let mut stack = vec![e];
+    while let Some(id) = stack.pop() {
+        if seen.insert(id) {
+            if seen.len() > limit {
+                return false;
+            }
+            stack.extend(g.children(id));
+        }
+    }
+    true
+}
+
+/// The nodes reachable from `root` that have no form in `text` yet, in ascending id
+/// (topological) order. The printed nodes are closed under taking operands, so the walk
+/// stops at them: each root costs what it adds, not the size of everything before it.
+fn unprinted(g: &Graph, root: Id, text: &FxHashMap<Id, Ix>) -> Vec<Id> {
+    let mut seen: HashSet<Id> = HashSet::new();
+    let mut stack = vec![root];
+    let mut out = Vec::new();
+    while let Some(id) = stack.pop() {
+        if text.contains_key(&id) || !seen.insert(id) {
+            continue;
+        }
+        out.push(id);
+        stack.extend(g.children(id));
+    }
+    out.sort_unstable();
     out
 }
 

@@ -14,7 +14,7 @@ use crate::model::Model;
 /// large DAG grows exponentially), so it is tried on small ones and compared by their printed
 /// length.
 pub(crate) fn readable(g: &mut Graph, e: Id) -> Id {
-    if g.reachable(&[e]).len() > 64 {
+    if !smc_symbolic::has_at_most_nodes(g, e, 64) {
         return e;
     }
     let flat = g.flatten_sums(e);
@@ -89,7 +89,7 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
             .alpha
             .iter()
             .map(|&a| {
-                if g.reachable(&[a]).len() <= 200 {
+                if smc_symbolic::has_at_most_nodes(g, a, 200) {
                     g.flatten_sums(a)
                 } else {
                     a
