@@ -3,10 +3,13 @@
 //! parentheses that keep the same evaluation order), calls routed through a math-library
 //! path (libm in the generated code, so it builds without `std`).
 
-use proc_macro2::{Delimiter, Group, Literal, Punct, Spacing, TokenStream, TokenTree};
+use std::cell::RefCell;
+
+use proc_macro2::{Delimiter, Group, Ident, Literal, Punct, Spacing, Span, TokenStream, TokenTree};
 use quote::{format_ident, quote};
 
 use crate::graph::Sym;
+use crate::hash::FxHashMap;
 use crate::layout::{BinOp, Syntax, layout, math_name};
 use crate::program::{Call, Program};
 
@@ -79,68 +82,116 @@ pub struct Emitted {
     pub outputs: Vec<TokenStream>,
 }
 
+/// Code as a list of token trees: built without a token stream per operation (in a proc
+/// macro every stream operation is a call into the compiler), streams made only for
+/// parenthesised groups and at the end.
+type Trees = Vec<TokenTree>;
+
 struct RustSyntax<'c, 'a> {
     cfg: &'c EmitConfig<'a>,
-    stmts: TokenStream,
+    stmts: Trees,
+    /// Each symbol's trees, made once.
+    symbols: RefCell<FxHashMap<Sym, Trees>>,
+    /// The trees of `cfg.libm` and `cfg.helpers`.
+    libm: Trees,
+    helpers: Trees,
+}
+
+fn punct(c: char) -> TokenTree {
+    TokenTree::Punct(Punct::new(c, Spacing::Alone))
+}
+
+fn parens(inner: Trees) -> TokenTree {
+    TokenTree::Group(Group::new(
+        Delimiter::Parenthesis,
+        inner.into_iter().collect(),
+    ))
 }
 
 impl Syntax for RustSyntax<'_, '_> {
-    type Code = TokenStream;
+    type Code = Trees;
 
-    fn register(&self, r: usize) -> TokenStream {
+    fn register(&self, r: usize) -> Trees {
         let n = format_ident!("{}{}", self.cfg.prefix, r, span = self.cfg.span);
-        quote!(#n)
+        vec![TokenTree::Ident(n)]
     }
-    fn constant(&self, v: f64) -> TokenStream {
-        self.cfg.float.literal(v)
+    fn constant(&self, v: f64) -> Trees {
+        if !v.is_finite() {
+            return self.cfg.float.literal(v).into_iter().collect();
+        }
+        // As `FloatTy::literal`: a negative literal in parentheses.
+        let lit = TokenTree::Literal(match self.cfg.float {
+            FloatTy::F32 => Literal::f32_unsuffixed(v as f32),
+            FloatTy::F64 => Literal::f64_unsuffixed(v),
+        });
+        if v < 0.0 {
+            vec![parens(vec![lit])]
+        } else {
+            vec![lit]
+        }
     }
-    fn symbol(&self, s: Sym) -> TokenStream {
-        (self.cfg.symbol)(s)
+    fn symbol(&self, s: Sym) -> Trees {
+        self.symbols
+            .borrow_mut()
+            .entry(s)
+            .or_insert_with(|| (self.cfg.symbol)(s).into_iter().collect())
+            .clone()
     }
-    fn paren(&self, a: TokenStream) -> TokenStream {
-        TokenTree::Group(Group::new(Delimiter::Parenthesis, a)).into()
+    fn paren(&self, a: Trees) -> Trees {
+        vec![parens(a)]
     }
-    fn binary(&self, op: BinOp, mut a: TokenStream, b: TokenStream) -> TokenStream {
-        // `quote!(#a + #b)` without copying `a`: a chain of single-use sums grows in place.
-        let c = match op {
+    fn binary(&self, op: BinOp, mut a: Trees, b: Trees) -> Trees {
+        // `quote!(#a + #b)`, appending to `a` in place: a chain of single-use sums is built
+        // in time linear in its length.
+        a.push(punct(match op {
             BinOp::Add => '+',
             BinOp::Sub => '-',
             BinOp::Mul => '*',
             BinOp::Div => '/',
-        };
-        a.extend([TokenTree::Punct(Punct::new(c, Spacing::Alone))]);
-        a.extend([b]);
+        }));
+        a.extend(b);
         a
     }
-    fn neg(&self, a: TokenStream) -> TokenStream {
-        quote!(-#a)
+    fn neg(&self, a: Trees) -> Trees {
+        let mut t = Vec::with_capacity(a.len() + 1);
+        t.push(punct('-'));
+        t.extend(a);
+        t
     }
-    fn call(&self, c: Call, args: Vec<TokenStream>) -> TokenStream {
+    fn call(&self, c: Call, args: Vec<Trees>) -> Trees {
+        // `#path::#f(#(#args),*)`
         let f = format_ident!("{}", math_name(c, self.cfg.float));
-        let path = if c == Call::Signum {
-            &self.cfg.helpers
+        let mut t = if c == Call::Signum {
+            self.helpers.clone()
         } else {
-            &self.cfg.libm
+            self.libm.clone()
         };
-        let mut list = TokenStream::new();
+        t.push(TokenTree::Punct(Punct::new(':', Spacing::Joint)));
+        t.push(punct(':'));
+        t.push(TokenTree::Ident(f));
+        let mut list = Vec::new();
         for (j, a) in args.into_iter().enumerate() {
             if j > 0 {
-                list.extend([TokenTree::Punct(Punct::new(',', Spacing::Alone))]);
+                list.push(punct(','));
             }
-            list.extend([a]);
+            list.extend(a);
         }
-        let mut call = quote!(#path::#f);
-        call.extend([TokenTree::Group(Group::new(Delimiter::Parenthesis, list))]);
-        call
+        t.push(parens(list));
+        t
     }
-    fn bind(&mut self, r: usize, value: TokenStream, _used: bool) {
+    fn bind(&mut self, r: usize, value: Trees, _used: bool) {
+        // `let #n: #ty = #value;`
         let n = self.register(r);
-        let ty = self.cfg.float.tokens();
-        self.stmts.extend(quote!(let #n: #ty =));
-        self.stmts.extend([value]);
-        self.stmts.extend(quote!(;));
+        self.stmts
+            .push(TokenTree::Ident(Ident::new("let", Span::call_site())));
+        self.stmts.extend(n);
+        self.stmts.push(punct(':'));
+        self.stmts.extend(self.cfg.float.tokens());
+        self.stmts.push(punct('='));
+        self.stmts.extend(value);
+        self.stmts.push(punct(';'));
     }
-    fn bind_sincos(&mut self, s: usize, a: TokenStream) {
+    fn bind_sincos(&mut self, s: usize, a: Trees) {
         let f = format_ident!(
             "{}",
             if self.cfg.float == FloatTy::F32 {
@@ -150,7 +201,9 @@ impl Syntax for RustSyntax<'_, '_> {
             }
         );
         let (libm, ty) = (&self.cfg.libm, self.cfg.float.tokens());
-        let (sn, cn) = (self.register(s), self.register(s + 1));
+        let sn: TokenStream = self.register(s).into_iter().collect();
+        let cn: TokenStream = self.register(s + 1).into_iter().collect();
+        let a: TokenStream = a.into_iter().collect();
         self.stmts
             .extend(quote!(let (#sn, #cn): (#ty, #ty) = #libm::#f(#a);));
     }
@@ -160,11 +213,17 @@ impl Syntax for RustSyntax<'_, '_> {
 pub fn emit(program: &Program, cfg: &EmitConfig<'_>) -> Emitted {
     let mut out = RustSyntax {
         cfg,
-        stmts: TokenStream::new(),
+        stmts: Vec::new(),
+        symbols: RefCell::new(FxHashMap::default()),
+        libm: cfg.libm.clone().into_iter().collect(),
+        helpers: cfg.helpers.clone().into_iter().collect(),
     };
     let outputs = layout(program, &mut out);
     Emitted {
-        stmts: out.stmts,
-        outputs,
+        stmts: out.stmts.into_iter().collect(),
+        outputs: outputs
+            .into_iter()
+            .map(|o| o.into_iter().collect())
+            .collect(),
     }
 }
