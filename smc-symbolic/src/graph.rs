@@ -222,7 +222,19 @@ impl Graph {
                 Node::Func(_, args) => stack.extend(args.iter().copied()),
             }
         }
-        out.sort_unstable();
+        // Ascending order: read off `seen` when that is cheaper than sorting (a large part
+        // of the graph), sort otherwise; the same list either way.
+        if out.len().saturating_mul(16) >= seen.len() {
+            out.clear();
+            out.extend(
+                seen.iter()
+                    .enumerate()
+                    .filter(|s| *s.1)
+                    .map(|s| Id(s.0 as u32)),
+            );
+        } else {
+            out.sort_unstable();
+        }
         out
     }
 
