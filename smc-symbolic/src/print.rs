@@ -78,6 +78,8 @@ type Arena = Vec<Printed>;
 #[derive(Clone, Debug)]
 enum Part {
     Lit(String),
+    /// Punctuation (`(`, `, `, `√`, `²`).
+    Static(&'static str),
     /// The whole text of a printed form.
     Ref(Ix),
     /// A product written in place (the body of a scaled term).
@@ -103,6 +105,11 @@ impl Rope {
     fn push_lit(&mut self, s: &str) {
         self.len += s.chars().count();
         self.parts.push(Part::Lit(s.to_string()));
+    }
+
+    fn push_static(&mut self, s: &'static str) {
+        self.len += s.chars().count();
+        self.parts.push(Part::Static(s));
     }
 
     fn push(&mut self, r: Rope) {
@@ -272,9 +279,9 @@ fn at(a: &Arena, i: Ix, min: Prec) -> Rope {
     if a[i].prec < min {
         Rope {
             parts: vec![
-                Part::Lit("(".to_string()),
+                Part::Static("("),
                 Part::Ref(i),
-                Part::Lit(")".to_string()),
+                Part::Static(")"),
             ],
             len: len + 2,
         }
@@ -305,6 +312,7 @@ fn write<'a>(a: &'a [Printed], start: Task<'a>, out: &mut String) {
             Task::Str(s) => out.push_str(s),
             Task::Rope(r) => stack.extend(r.parts.iter().rev().map(|p| match p {
                 Part::Lit(s) => Task::Str(s),
+                Part::Static(s) => Task::Str(s),
                 Part::Ref(i) => Task::Form(&a[*i]),
                 Part::Factors(f) => Task::Factors(f),
             })),
@@ -547,11 +555,15 @@ fn render(g: &Graph, id: Id, a: &Arena, text: &FxHashMap<Id, Ix>) -> Printed {
                     len: 0,
                 };
                 if mag == Rat::HALF {
-                    p.push_lit("√");
+                    p.push_static("√");
                     p.push(at(a, bi, BASE_MIN));
                 } else if mag.is_integer() {
                     p.push(at(a, bi, BASE_MIN));
-                    p.push_lit(&superscript(mag.numer()));
+                    match mag.numer() {
+                        2 => p.push_static("²"),
+                        3 => p.push_static("³"),
+                        k => p.push_lit(&superscript(k)),
+                    }
                 } else {
                     p.push(at(a, bi, BASE_MIN));
                     p.push_lit(&format!("^({mag})"));
@@ -578,11 +590,11 @@ fn render(g: &Graph, id: Id, a: &Arena, text: &FxHashMap<Id, Ix>) -> Printed {
             let mut r = Rope::lit(format!("{}(", f.name()));
             for (j, x) in args.iter().enumerate() {
                 if j > 0 {
-                    r.push_lit(", ");
+                    r.push_static(", ");
                 }
                 r.push(bare(a, text[x]));
             }
-            r.push_lit(")");
+            r.push_static(")");
             Printed {
                 prec: Prec::Atom,
                 len: r.len,
