@@ -278,11 +278,7 @@ fn at(a: &Arena, i: Ix, min: Prec) -> Rope {
     let len = a[i].len;
     if a[i].prec < min {
         Rope {
-            parts: vec![
-                Part::Static("("),
-                Part::Ref(i),
-                Part::Static(")"),
-            ],
+            parts: vec![Part::Static("("), Part::Ref(i), Part::Static(")")],
             len: len + 2,
         }
     } else {
@@ -696,13 +692,15 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
     let mut named: FxHashMap<Id, String> = FxHashMap::default();
     let mut aux = 0;
     let mut out = String::new();
+    // Nodes met by an earlier root's walk (all printed by now, so in `text`).
+    let mut seen = vec![false; g.len()];
     for (name, id) in roots {
         if let Some(first) = named.get(id) {
             // The same quantity under a second name.
             let _ = writeln!(out, "{name} = {first}");
             continue;
         }
-        for dep in unprinted(g, *id, &text) {
+        for dep in unprinted(g, *id, &text, &mut seen) {
             let body = render(g, dep, &arena, &text);
             let shared = uses.get(&dep).copied().unwrap_or(0) >= 2;
             arena.push(body);
@@ -758,12 +756,11 @@ pub fn has_at_most_nodes(g: &Graph, e: Id, limit: usize) -> bool {
 /// The nodes reachable from `root` that have no form in `text` yet, in ascending id
 /// (topological) order. The printed nodes are closed under taking operands, so the walk
 /// stops at them: each root costs what it adds, not the size of everything before it.
-fn unprinted(g: &Graph, root: Id, text: &FxHashMap<Id, Ix>) -> Vec<Id> {
-    let mut seen: HashSet<Id> = HashSet::new();
+fn unprinted(g: &Graph, root: Id, text: &FxHashMap<Id, Ix>, seen: &mut [bool]) -> Vec<Id> {
     let mut stack = vec![root];
     let mut out = Vec::new();
     while let Some(id) = stack.pop() {
-        if text.contains_key(&id) || !seen.insert(id) {
+        if text.contains_key(&id) || std::mem::replace(&mut seen[id.index()], true) {
             continue;
         }
         out.push(id);
