@@ -156,6 +156,39 @@ fn long_sums_expand_with_their_value() {
     }
 }
 
+/// The whole expansion (law, certificate, every generated function, the `DERIVATION` text)
+/// of a plant whose sums stay chains thousands of nodes deep: the printers walk them
+/// without recursion.
+#[test]
+fn long_sums_are_emitted_on_a_small_stack() {
+    let terms = |i: usize| {
+        (0..2000)
+            .map(|j| format!("{}.0 * x{} * x{}", j % 7 + 1, j % i + 1, (j / 3) % i + 1))
+            .collect::<Vec<_>>()
+            .join(" + ")
+    };
+    let attr = format!(
+        "state(x1, x2, x3), input(u), der(x1) = x2 + {}, der(x2) = x3 + {}, der(x3) = u + {}",
+        terms(1),
+        terms(2),
+        terms(3)
+    );
+    let text = std::thread::Builder::new()
+        .stack_size(STACK)
+        .spawn(move || {
+            let attr = TokenStream::from_str(&attr).expect("tokens");
+            let item = TokenStream::from_str("pub struct P { pub p: f64 }").expect("item");
+            smc_codegen::expand(attr, item, Macro::Backstepping).to_string()
+        })
+        .expect("thread")
+        .join()
+        .expect("the expansion must not overflow the stack or panic");
+    assert!(!text.contains("compile_error"), "the plant was refused");
+    for item in ["DERIVATION", "fn control", "fn lyapunov_dot", "fn dynamics"] {
+        assert!(text.contains(item), "no `{item}` in the expansion");
+    }
+}
+
 #[test]
 fn long_call_chains_expand_with_their_value() {
     for mac in BOTH {
