@@ -32,6 +32,8 @@ gen() {
 import sys
 case, mac = sys.argv[1], sys.argv[2]
 def plant(items, fields="pub p: f64"):
+    if mac == "sliding_mode":
+        items = items + ["reaching = input_units"]  # #[sliding_mode] requires it stated
     return f"use smc_runtime::{mac};\n#[{mac}({', '.join(items)})]\npub struct P {{ {fields} }}\n"
 if case == "three_2000_term":
     terms = lambda i: " + ".join(f"{(j % 97 + 1) / 1000} * x{j % i + 1} * x{(j // 3) % i + 1}" for j in range(2000))
