@@ -695,8 +695,12 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
     // Nodes met by an earlier root's walk (all printed by now, so in `text`).
     let mut seen = vec![false; g.len()];
     for (name, id) in roots {
-        if let Some(first) = named.get(id) {
-            // The same quantity under a second name.
+        // The same quantity under a second name reads as that name, unless it is a number
+        // or a symbol: `w₁[fc] = 0`, not `w₁[fc] = w₁[b]` (an alias of a zero reads as a claim
+        // that the two are related).
+        if let Some(first) = named.get(id)
+            && !matches!(g.node(*id), Node::Sym(_) | Node::Num(_))
+        {
             let _ = writeln!(out, "{name} = {first}");
             continue;
         }
@@ -830,6 +834,30 @@ mod tests {
         let text = definitions(&g, &[("z₁".into(), z), ("α₁".into(), a)]);
         assert!(text.contains("z₁ = x1 − yd0"), "{text}");
         assert!(text.contains("α₁ = −k1·z₁ − p1·x1²"), "{text}");
+    }
+
+    /// A second name for a quantity reads as the first name, except for numbers and symbols,
+    /// which read as themselves (two regressors that are both 0 are not aliases of each other).
+    #[test]
+    fn second_names_alias_expressions_but_not_numbers() {
+        let mut g = Graph::new();
+        let x = g.symbol("x1");
+        let zero = g.zero();
+        let s = g.sin(x);
+        let text = definitions(
+            &g,
+            &[
+                ("w₁[b]".into(), zero),
+                ("w₁[fc]".into(), zero),
+                ("h".into(), x),
+                ("h'".into(), x),
+                ("a".into(), s),
+                ("b".into(), s),
+            ],
+        );
+        assert!(text.contains("w₁[fc] = 0\n"), "{text}");
+        assert!(text.contains("h' = x1\n"), "{text}");
+        assert!(text.contains("b = a\n"), "{text}");
     }
 
     /// The cart-pole's input gain of issue 14: a product in a denominator keeps its
