@@ -13,6 +13,20 @@
 
 use crate::{ControlError, Float};
 
+/// The 0-based position of the first entry of `params` that is not a finite positive number
+/// (zero, negative, NaN, ±∞), or `None`: the design-parameter test of the generated
+/// controllers' checked calls (see [`ControlError::InvalidGain`]). Two comparisons per entry,
+/// no allocation, never panics.
+#[inline]
+pub fn first_invalid_gain<F: Float>(params: &[F]) -> Option<usize> {
+    for (i, &p) in params.iter().enumerate() {
+        if !(p > F::ZERO && p < F::INFINITY) {
+            return Some(i);
+        }
+    }
+    None
+}
+
 /// Outcome of the last step of a runtime block.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Status {

@@ -153,6 +153,22 @@ pub enum ControlError {
     /// `dt` was not a finite positive number: the control of the sample was returned but no
     /// internal state (filter, integrator, reaching law) advanced.
     InvalidStep,
+    /// A design parameter that the controller's certificate needs positive and finite is not
+    /// (zero, negative, NaN or ±∞): with it the formula can still be evaluated (the unchecked
+    /// `control` does) but it proves nothing, so the checked calls refuse it.
+    ///
+    /// `index` is 1-based and numbers the design parameters in the order the controller's
+    /// `new` takes them: `1..=n` are the entries of the `gains` array as passed to `new`
+    /// (index i is k_i, or the surface coefficient `c[i−1]` of a sliding-mode controller),
+    /// and the further parameters continue after them, as each controller's `new` documents:
+    /// the weights c_1..c_n of `with_weights` (backstepping, `n+1..=2n`), the adaptation
+    /// gains γ_1..γ_p (`n+1..=n+p`), the filters (DSC: τ of filter j is `n+j`; command filter:
+    /// ω_n of filter j is `n+2j−1` and ζ is `n+2j`). `index: 0` is a sliding surface whose
+    /// coefficients are each positive but whose polynomial is not Hurwitz.
+    InvalidGain {
+        /// Which design parameter (1-based; see above).
+        index: usize,
+    },
 }
 
 impl core::fmt::Display for ControlError {
@@ -165,6 +181,15 @@ impl core::fmt::Display for ControlError {
             ControlError::NonFiniteOutput => write!(f, "the control overflowed"),
             ControlError::InvalidStep => {
                 write!(f, "the sample time is not a finite positive number")
+            }
+            ControlError::InvalidGain { index: 0 } => {
+                write!(f, "the sliding surface is not Hurwitz")
+            }
+            ControlError::InvalidGain { index } => {
+                write!(
+                    f,
+                    "design parameter {index} is not a finite positive number: no certificate"
+                )
             }
         }
     }

@@ -710,6 +710,7 @@ pub fn fault_code(e: Option<ControlError>) -> i32 {
         Some(ControlError::NonFiniteOutput) => -2,
         Some(ControlError::InvalidStep) => -3,
         Some(ControlError::SingularGain { index }) => index as i32,
+        Some(ControlError::InvalidGain { index }) => -100 - index as i32,
     }
 }
 

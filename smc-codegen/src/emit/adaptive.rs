@@ -215,7 +215,14 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             )*
         }
     };
+    let bad = local("bad");
     let check_inputs = quote! {
+        if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gains) {
+            return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });
+        }
+        if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gamma) {
+            return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #nn + #bad + 1 });
+        }
         let mut #finite = true;
         for #v in #x.iter().chain(#yd.iter()) {
             #finite &= #v.is_finite();
@@ -264,9 +271,10 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
         #vis struct #ctrl {
             #[doc = #plant_doc]
             pub plant: #plant,
-            /// Gains k_1..k_n (> 0 for the certificate to prove stability).
+            /// Gains k_1..k_n (finite and > 0 for the certificate to prove stability; the
+            /// checked calls and [`Self::step`] refuse others with `InvalidGain`).
             pub gains: [#f; #nn],
-            /// Adaptation gains γ_1..γ_P, Γ = diag γ (> 0).
+            /// Adaptation gains γ_1..γ_P, Γ = diag γ (finite and > 0, refused like the gains).
             pub gamma: #p_ty,
             /// The estimate θ̂ of the unknown fields, in the order of `unknown(..)`.
             pub theta_hat: #p_ty,
@@ -291,6 +299,13 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
 
             /// A controller for `plant` with gains k_1..k_n and adaptation gains γ_1..γ_P;
             /// θ̂ starts at the plant's values of the unknown fields.
+            ///
+            /// The certificate (V with the ½ Σ θ̃_j²/γ_j term, V̇ = −Σ k_i z_i²) needs every k_i
+            /// and γ_j finite and positive. `new` takes any values; [`Self::control`] and
+            /// [`Self::adaptation`] compute the formulas with them (no certificate when a gain
+            /// is not positive), while the checked calls and [`Self::step`] refuse them with
+            /// [`ControlError::InvalidGain { index }`](::smc_runtime::ControlError): index i
+            /// (1-based) is `gains[i − 1]` = k_i, n + j is γ_j.
             #[must_use]
             #[inline]
             pub const fn new(plant: #plant, gains: [#f; #nn], gamma: #p_ty) -> Self {
@@ -444,9 +459,11 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             }
 
             /// [`Self::control`] and [`Self::adaptation`] together, or why they cannot be
-            /// computed: non-finite `x` or `yd` (`NonFiniteInput`), an input gain with
-            /// |g_i(x)| ≤ [`min_gain`](Self::min_gain) (`SingularGain { index: i }`), or a
-            /// result that overflowed (`NonFiniteOutput`).
+            /// computed: a gain k_i or γ_j that is not finite and positive
+            /// (`InvalidGain { index }`, index i or n + j; checked first), non-finite `x` or
+            /// `yd` (`NonFiniteInput`), an input gain with |g_i(x)| ≤
+            /// [`min_gain`](Self::min_gain) (`SingularGain { index: i }`), or a result that
+            /// overflowed (`NonFiniteOutput`).
             #[inline]
             pub fn law_checked(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<(#f, #p_ty), ::smc_runtime::ControlError> {
                 #check_inputs

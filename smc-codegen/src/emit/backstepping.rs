@@ -197,6 +197,7 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
     );
     let x_ty = quote!(&[#f; #nn]);
     let (finite, v, u_out) = (local("finite"), local("v"), local("u_out"));
+    let bad = local("bad");
     let yd_ty = quote!(&[#f; #n1]);
 
     let impls = super::trait_impls(&quote!(), &quote!(#ctrl), n, n + 1, m.float, &f);
@@ -214,7 +215,8 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
         #vis struct #ctrl {
             /// The nominal plant the law was derived for (its parameters are read at run time).
             pub plant: #plant,
-            /// Gains k_1..k_n (> 0 for the certificate to prove stability).
+            /// Gains k_1..k_n (finite and > 0 for the certificate to prove stability;
+            /// [`Self::control_checked`] and [`Self::step`] refuse others with `InvalidGain`).
             pub gains: [#f; #nn],
             /// An input gain with |g_i(x)| at or below this counts as vanishing in
             /// [`Self::control_checked`] and [`Self::step`] (default: the float's ε, for
@@ -243,6 +245,13 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
             pub const DERIVATION: &'static str = #derivation_lit;
 
             /// A controller for `plant` with gains k_1..k_n.
+            ///
+            /// The certificate V̇ = −Σ c_i k_i z_i² needs every k_i finite and positive. `new`
+            /// takes any values; [`Self::control`] computes the formula with them (no
+            /// certificate when a gain is not positive), while [`Self::control_checked`] and
+            /// [`Self::step`] refuse them with
+            /// [`ControlError::InvalidGain { index }`](::smc_runtime::ControlError): index i
+            /// (1-based) is `gains[i − 1]` = k_i, and n + i is the weight c_i.
             #[must_use]
             #[inline]
             pub const fn new(plant: #plant, gains: [#f; #nn]) -> Self {
@@ -285,8 +294,9 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
             /// The control `u = α_n(x, yd)`.
             ///
             /// Where an input gain `g_i(x)` vanishes the law divides by zero and returns ±∞ or
-            /// NaN, as IEEE 754 division does; non-finite input propagates. Use
-            /// [`Self::control_checked`] to be told instead.
+            /// NaN, as IEEE 754 division does; non-finite input propagates. Gains k_i that are
+            /// not finite and positive are used as given (no certificate when a gain is not
+            /// positive). Use [`Self::control_checked`] to be told instead.
             #[inline]
             #[must_use]
             pub fn control(&self, #x: #x_ty, #yd: #yd_ty) -> #f {
@@ -295,12 +305,20 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
                 #c_out
             }
 
-            /// [`Self::control`], or why it cannot be computed: non-finite `x` or `yd`
-            /// ([`ControlError::NonFiniteInput`](::smc_runtime::ControlError)), an input gain
+            /// [`Self::control`], or why it cannot be computed: a gain k_i or weight c_i that
+            /// is not finite and positive
+            /// ([`ControlError::InvalidGain`](::smc_runtime::ControlError), index i or n + i;
+            /// checked first), non-finite `x` or `yd` (`NonFiniteInput`), an input gain
             /// with |g_i(x)| ≤ [`min_gain`](Self::min_gain) (`SingularGain { index: i }`), or
             /// a result that overflowed (`NonFiniteOutput`).
             #[inline]
             pub fn control_checked(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<#f, ::smc_runtime::ControlError> {
+                if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gains) {
+                    return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });
+                }
+                if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.weights) {
+                    return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #nn + #bad + 1 });
+                }
                 let mut #finite = true;
                 for #v in #x.iter().chain(#yd.iter()) {
                     #finite &= #v.is_finite();

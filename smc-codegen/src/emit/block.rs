@@ -192,6 +192,7 @@ pub fn expand(m: &mut Model, p: &BlockStrictFeedback, law: &BlockLaw) -> TokenSt
     let yd_ty = quote!(&[#f; #nydl]);
     let u_ty = quote!([#f; #nml]);
     let (finite, q, uo) = (local("finite"), local("q"), local("u_out"));
+    let bad = local("bad");
     let zero = fl.literal(0.0);
     let impls = super::trait_impls_by_ref(&quote!(), &quote!(#ctrl), n, nyd, m.float, &u_ty);
     let outputs: Vec<usize> = (0..mm).map(|j| j * (nb + 1)).collect();
@@ -209,7 +210,9 @@ pub fn expand(m: &mut Model, p: &BlockStrictFeedback, law: &BlockLaw) -> TokenSt
         #vis struct #ctrl {
             /// The nominal plant the law was derived for (its parameters are read at run time).
             pub plant: #plant,
-            /// Gains k_1..k_N in state order (> 0 for the certificate to prove stability).
+            /// Gains k_1..k_N in state order (finite and > 0 for the certificate to prove
+            /// stability; [`Self::control_checked`] and [`Self::step`] refuse others with
+            /// `InvalidGain`).
             pub gains: [#f; #nn],
             /// An input matrix G_i whose Hadamard ratio |det G_i|/Π‖rows of G_i‖ is below this
             /// counts as singular in [`Self::control_checked`] and [`Self::step`] (default √ε;
@@ -229,6 +232,13 @@ pub fn expand(m: &mut Model, p: &BlockStrictFeedback, law: &BlockLaw) -> TokenSt
             pub const DERIVATION: &'static str = #derivation_lit;
 
             /// A controller for `plant` with gains k_1..k_N (state order).
+            ///
+            /// The certificate V̇ = −Σ z_iᵀ K_i z_i needs every k_i finite and positive. `new`
+            /// takes any values; [`Self::control`] computes the formula with them (no
+            /// certificate when a gain is not positive), while [`Self::control_checked`] and
+            /// [`Self::step`] refuse them with
+            /// [`ControlError::InvalidGain { index: i }`](::smc_runtime::ControlError), i the
+            /// 1-based position in `gains`.
             #[must_use]
             #[inline]
             pub fn new(plant: #plant, gains: [#f; #nn]) -> Self {
@@ -251,11 +261,15 @@ pub fn expand(m: &mut Model, p: &BlockStrictFeedback, law: &BlockLaw) -> TokenSt
                 [#(#c_o),*]
             }
 
-            /// [`Self::control`], or why it cannot be computed: non-finite `x` or `yd`
+            /// [`Self::control`], or why it cannot be computed: a gain that is not finite and
+            /// positive (`InvalidGain { index: i }`, checked first), non-finite `x` or `yd`
             /// (`NonFiniteInput`), an input matrix G_i singular or ill-conditioned at this
             /// state (`SingularGain { index: i }`, i the block), or overflow (`NonFiniteOutput`).
             #[inline]
             pub fn control_checked(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<#u_ty, ::smc_runtime::ControlError> {
+                if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gains) {
+                    return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });
+                }
                 let mut #finite = true;
                 for #q in #x.iter().chain(#yd.iter()) {
                     #finite &= #q.is_finite();

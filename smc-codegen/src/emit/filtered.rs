@@ -154,6 +154,51 @@ pub fn expand(m: &mut Model, f: &Filtered) -> TokenStream {
         ),
     };
 
+    // The design parameters the certificate needs finite and positive: the gains, then each
+    // filter's τ (DSC) or ω_n and ζ (command filter), numbered as `ControlError::InvalidGain`
+    // documents.
+    let (bad, wn, ze) = (local("bad"), local("wn"), local("ze"));
+    let invalid = |index: TokenStream| {
+        quote! {
+            self.fault = ::core::option::Option::Some(::smc_runtime::ControlError::InvalidGain { index: #index });
+            return self.last;
+        }
+    };
+    let gains_bad = invalid(quote!(#bad + 1));
+    let filter_check = match f.method {
+        Method::Dsc => {
+            let tau_bad = invalid(quote!(#nn + #iv + 1));
+            quote! {
+                for #iv in 0..#nm1 {
+                    let #tau = self.filters[#iv].time_constant();
+                    if !(#tau > #zero && #tau < <#ft>::INFINITY) {
+                        #tau_bad
+                    }
+                }
+            }
+        }
+        Method::CommandFilter => {
+            let wn_bad = invalid(quote!(#nn + 2 * #iv + 1));
+            let ze_bad = invalid(quote!(#nn + 2 * #iv + 2));
+            quote! {
+                for #iv in 0..#nm1 {
+                    let (#wn, #ze) = self.filters[#iv].parameters();
+                    if !(#wn > #zero && #wn < <#ft>::INFINITY) {
+                        #wn_bad
+                    }
+                    if !(#ze > #zero && #ze < <#ft>::INFINITY) {
+                        #ze_bad
+                    }
+                }
+            }
+        }
+    };
+    let check_params = quote! {
+        if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gains) {
+            #gains_bad
+        }
+        #filter_check
+    };
     let (r_s, r_o) = (&run.stmts, &run.outputs);
     let (s_s, s_o) = (&start.stmts, &start.outputs);
     let r_u = &r_o[0];
@@ -271,7 +316,8 @@ pub fn expand(m: &mut Model, f: &Filtered) -> TokenStream {
         #vis struct #ctrl {
             /// The nominal plant the law was derived for (its parameters are read at run time).
             pub plant: #plant,
-            /// Gains k_1..k_n (> 0).
+            /// Gains k_1..k_n (finite and > 0; [`Self::step`] refuses others with
+            /// `InvalidGain`).
             pub gains: [#ft; #nn],
             #[doc = #filter_doc]
             pub filters: [#filter_ty; #nm1],
@@ -299,6 +345,14 @@ pub fn expand(m: &mut Model, f: &Filtered) -> TokenStream {
             /// The filters start at rest at the virtual controls (clamped by any magnitude
             /// limit) at the first [`Self::step`]; [`Self::control`] and the other readers see
             /// that start before it.
+            ///
+            /// The certificate needs every k_i and every filter parameter (τ of a first-order
+            /// filter; ω_n and ζ of a command filter) finite and positive. `new` takes any
+            /// values; [`Self::control`] computes the formula with them (no certificate when a
+            /// gain is not positive), while [`Self::step`] refuses them, holding its output,
+            /// with [`ControlError::InvalidGain { index }`](::smc_runtime::ControlError):
+            /// index i (1-based) is `gains[i − 1]` = k_i; then, for filter j = 1..n−1, n + j
+            /// is its τ (DSC), or n + 2j − 1 its ω_n and n + 2j its ζ (command filter).
             #[must_use]
             #[inline]
             pub fn new(plant: #plant, gains: [#ft; #nn], filters: [#filter_ty; #nm1]) -> Self {
@@ -339,7 +393,9 @@ pub fn expand(m: &mut Model, f: &Filtered) -> TokenStream {
             }
 
             /// One sample: the law from the filters' states at this sample, then the filters
-            /// (and ξ) advanced by `dt` with the virtual controls held. On non-finite `x`,
+            /// (and ξ) advanced by `dt` with the virtual controls held. On a design parameter
+            /// that is not finite and positive (`InvalidGain`, see [`Self::new`]; checked
+            /// first), non-finite `x`,
             /// `yd[0]` or `yd[1]`, a vanishing input gain or overflow, the last good control is
             /// held, nothing is advanced, and the reason is kept in [`Self::fault`]. A `dt`
             /// that is not a finite positive number gives the control of this sample but
@@ -348,6 +404,7 @@ pub fn expand(m: &mut Model, f: &Filtered) -> TokenStream {
             /// ξ_n integrates the difference `u − u⁰`, so its certificate survives the limit.
             #[inline]
             pub fn step(&mut self, #x: #x_ty, #yd: #yd_ty, #dt: #ft) -> #ft {
+                #check_params
                 #check_inputs
                 if !#finite {
                     self.fault = ::core::option::Option::Some(::smc_runtime::ControlError::NonFiniteInput);
@@ -387,7 +444,8 @@ pub fn expand(m: &mut Model, f: &Filtered) -> TokenStream {
 
             /// Why the last [`Self::step`] held its output or advanced nothing, if it did
             /// (`SingularGain { index: i }` for a vanishing g_i, `InvalidStep` for an unusable
-            /// `dt`).
+            /// `dt`, `InvalidGain { index }` for a design parameter that is not finite and
+            /// positive).
             #[must_use]
             pub fn fault(&self) -> ::core::option::Option<::smc_runtime::ControlError> {
                 self.fault
