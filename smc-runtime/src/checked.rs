@@ -20,11 +20,17 @@ use crate::{ControlError, Float};
 #[inline]
 pub fn first_invalid_gain<F: Float>(params: &[F]) -> Option<usize> {
     for (i, &p) in params.iter().enumerate() {
-        if !(p > F::ZERO && p < F::INFINITY) {
+        if !finite_positive(p) {
             return Some(i);
         }
     }
     None
+}
+
+/// `true` for a finite number greater than zero (NaN, ±∞, 0 and negatives are not).
+#[inline]
+pub fn finite_positive<F: Float>(p: F) -> bool {
+    p > F::ZERO && p < F::INFINITY
 }
 
 /// Outcome of the last step of a runtime block.

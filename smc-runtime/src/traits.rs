@@ -71,6 +71,15 @@ pub trait ReachingLaw<F: Float> {
     }
     /// Forget internal states (integrators, adaptive gains, previous samples).
     fn reset(&mut self);
+    /// The 1-based position, in the order of the law's `new` arguments, of the first gain
+    /// that the law's reaching condition needs finite and positive and that is not (the
+    /// generated sliding-mode controllers refuse such a law with
+    /// [`ControlError::InvalidGain`]). Every stateless law and the (super-)twisting laws of
+    /// [`crate::reaching`] override it; the default (and the adaptive law, whose gain adapts)
+    /// is `None`.
+    fn invalid_gain(&self) -> Option<usize> {
+        None
+    }
     /// `(v(s), dv/ds)` where the law is a differentiable function of the current `s` alone
     /// (no internal state), for linearising a loop around it: the boundary layer
     /// [`Saturation`](crate::reaching::Saturation) (slope `−k/ε` inside `|s| < ε`, 0

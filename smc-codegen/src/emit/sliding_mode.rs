@@ -537,6 +537,7 @@ pub fn expand(m: &mut Model, law: &SmcLaw, reaching: Reaching) -> TokenStream {
         quote!([#zero; #mml])
     };
     let (zd_method, zd_impl) = zero_dynamics_items(m, law, &b, &ctrl, &x_ty, &yd_ty, nyd);
+    let (gain_methods, gain_doc) = gain_checks(law, mm, &f);
     let ops = Literal::usize_unsuffixed(step_ops(g, law, &b, m));
     let _ = &dt;
 
@@ -588,6 +589,8 @@ pub fn expand(m: &mut Model, law: &SmcLaw, reaching: Reaching) -> TokenStream {
             pub const INTERNAL_DYNAMICS: usize = #internal;
 
             /// A controller for `plant` with surface coefficients `c` and reaching law(s).
+            ///
+            #[doc = #gain_doc]
             #[must_use]
             #[inline]
             pub fn new(plant: #plant, c: [#f; #ncl], reaching: #reach_ty) -> Self {
@@ -610,6 +613,8 @@ pub fn expand(m: &mut Model, law: &SmcLaw, reaching: Reaching) -> TokenStream {
                 #reset_integral
                 self.reset_reaching();
             }
+
+            #gain_methods
 
             #body_tokens
 
@@ -717,6 +722,123 @@ fn zero_dynamics_items(
     (method, imp)
 }
 
+/// The private `__smc_invalid_surface` / `__smc_invalid_gain` methods (the design-parameter
+/// tests of the checked calls and `step`, numbered as `ControlError::InvalidGain` documents)
+/// and the paragraph of `new`'s documentation that says what they refuse.
+fn gain_checks(law: &SmcLaw, mm: usize, f: &TokenStream) -> (TokenStream, String) {
+    let nc: usize = law.c.iter().map(Vec::len).sum();
+    let bad = local("bad");
+    let mut hurwitz = TokenStream::new();
+    let mut off = 0;
+    let mut hurwitz_doc = String::new();
+    for cs in &law.c {
+        if cs.len() >= 3 && matches!(law.surface, Surface::Linear | Surface::Integral) {
+            let idx: Vec<Literal> = (off..off + cs.len())
+                .map(Literal::usize_unsuffixed)
+                .collect();
+            let first = Literal::usize_unsuffixed(off + 1);
+            hurwitz.extend(quote! {
+                if !::smc_runtime::surface::is_hurwitz(&[#(self.c[#idx]),*]) {
+                    return ::core::option::Option::Some(#first);
+                }
+            });
+            hurwitz_doc = " (positive coefficients of order ≥ 3 must also make the polynomial                            Hurwitz, checked by Routh–Hurwitz; if not, the index is that of the                            output's c_0)"
+                .to_string();
+        }
+        off += cs.len();
+    }
+    let ncl = Literal::usize_unsuffixed(nc);
+    let (param, param_doc) = match law.surface {
+        Surface::Linear => (quote!(), String::new()),
+        Surface::Terminal => (
+            quote! {
+                if !(self.exponent > 0.0 && self.exponent < 1.0) {
+                    return ::core::option::Option::Some(#ncl + 1);
+                }
+            },
+            format!(", {} the exponent γ (0 < γ < 1)", nc + 1),
+        ),
+        Surface::NonsingularTerminal => (
+            quote! {
+                if !(self.exponent > 1.0 && self.exponent < 2.0) {
+                    return ::core::option::Option::Some(#ncl + 1);
+                }
+            },
+            format!(", {} the exponent γ (1 < γ < 2)", nc + 1),
+        ),
+        Surface::Integral => (
+            quote! {
+                if !(self.lambda > 0.0 && self.lambda < <#f>::INFINITY) {
+                    return ::core::option::Option::Some(#ncl + 1);
+                }
+            },
+            format!(", {} λ", nc + 1),
+        ),
+    };
+    let base = nc + usize::from(law.surface != Surface::Linear);
+    let basel = Literal::usize_unsuffixed(base);
+    let (reaching, reaching_doc) = if mm == 1 {
+        (
+            quote! {
+                if ::smc_runtime::ReachingLaw::invalid_gain(&self.reaching).is_some() {
+                    return ::core::option::Option::Some(#basel + 1);
+                }
+            },
+            format!(
+                ", {} the reaching law (a gain its `ReachingLaw::invalid_gain` names)",
+                base + 1
+            ),
+        )
+    } else {
+        let j = local("j");
+        let mml = Literal::usize_unsuffixed(mm);
+        (
+            quote! {
+                for #j in 0..#mml {
+                    if ::smc_runtime::ReachingLaw::invalid_gain(&self.reaching[#j]).is_some() {
+                        return ::core::option::Option::Some(#basel + #j + 1);
+                    }
+                }
+            },
+            format!(
+                ", {}..={} the reaching laws `reaching[0..{mm}]` (a gain their                  `ReachingLaw::invalid_gain` names)",
+                base + 1,
+                base + mm
+            ),
+        )
+    };
+    let what = match law.surface {
+        Surface::Terminal | Surface::NonsingularTerminal => "β",
+        _ => "surface coefficient",
+    };
+    let doc = format!(
+        " The certificate needs every {what} in `c` finite and positive{hurwitz_doc}, the          surface's parameter in its range and the reaching gains its reaching condition          assumes. `new` takes any values; the unchecked calls compute the formulas with them          (no certificate when a gain is not positive), while `equivalent_control_checked`          (surface parameters) and `step` (all) refuse them, `step` holding its output, with          `ControlError::InvalidGain {{ index }}`: index i (1-based) is `c[i − 1]`{param_doc}{reaching_doc}."
+    );
+    let methods = quote! {
+        /// The first surface parameter the certificate cannot use (1-based, see `new`).
+        #[inline]
+        fn __smc_invalid_surface(&self) -> ::core::option::Option<usize> {
+            if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.c) {
+                return ::core::option::Option::Some(#bad + 1);
+            }
+            #hurwitz
+            #param
+            ::core::option::Option::None
+        }
+
+        /// The first design parameter the certificate cannot use (1-based, see `new`).
+        #[inline]
+        fn __smc_invalid_gain(&self) -> ::core::option::Option<usize> {
+            if let ::core::option::Option::Some(#bad) = self.__smc_invalid_surface() {
+                return ::core::option::Option::Some(#bad);
+            }
+            #reaching
+            ::core::option::Option::None
+        }
+    };
+    (methods, doc)
+}
+
 pub(crate) fn layout_c(law: &SmcLaw) -> String {
     let mut parts = Vec::new();
     let mut k = 0;
@@ -797,6 +919,7 @@ fn siso(
     let g = &m.graph;
     let f = float_ty(m.float).tokens();
     let (x, yd, u, dt) = (local("x"), local("yd"), local("u"), local("dt"));
+    let bad = local("bad");
     let (s, ueq, gain, v, sig) = (
         local("s"),
         local("u_eq"),
@@ -928,10 +1051,14 @@ fn siso(
             #eq_pick
         }
 
-        /// [`Self::equivalent_control`], or why it cannot be computed: non-finite input,
+        /// [`Self::equivalent_control`], or why it cannot be computed: a surface parameter
+        /// the certificate cannot use (`InvalidGain`, see [`Self::new`]), non-finite input,
         /// a vanishing input gain (`SingularGain { index: 1 }`), or overflow.
         #[inline]
         pub fn equivalent_control_checked(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<#f, ::smc_runtime::ControlError> {
+            if let ::core::option::Option::Some(#bad) = self.__smc_invalid_surface() {
+                return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad });
+            }
             #check_inputs
             if !#finite {
                 return ::core::result::Result::Err(::smc_runtime::ControlError::NonFiniteInput);
@@ -958,13 +1085,18 @@ fn siso(
             #g_o
         }
 
-        /// One sample: u = u_eq + (reaching term), the reaching law advanced by `dt`. On
-        /// non-finite input, a vanishing input gain or overflow, the last good input is held
+        /// One sample: u = u_eq + (reaching term), the reaching law advanced by `dt`. On a
+        /// design parameter the certificate cannot use (`InvalidGain`, see [`Self::new`];
+        /// checked first), non-finite input, a vanishing input gain or overflow, the last good input is held
         /// (0 before the first), the reaching law is not advanced and the reason is kept in
         /// [`Self::fault`]. A `dt` that is not a finite positive number gives this sample's
         /// control but advances nothing (`InvalidStep`).
         #[inline]
         pub fn step(&mut self, #x: #x_ty, #yd: #yd_ty, #dt: #f) -> #f {
+            if let ::core::option::Option::Some(#bad) = self.__smc_invalid_gain() {
+                self.fault = ::core::option::Option::Some(::smc_runtime::ControlError::InvalidGain { index: #bad });
+                return self.last;
+            }
             #check_inputs
             if !#finite {
                 self.fault = ::core::option::Option::Some(::smc_runtime::ControlError::NonFiniteInput);
@@ -1039,6 +1171,7 @@ fn mimo(
     let g = &m.graph;
     let f = float_ty(m.float).tokens();
     let mm = law.outputs.len();
+    let bad = local("bad");
     let mml = Literal::usize_unsuffixed(mm);
     let (x, yd, u, dt) = (local("x"), local("yd"), local("u"), local("dt"));
     let (s, a, bm, rhs, sig, sol) = (
@@ -1145,10 +1278,20 @@ fn mimo(
         }
 
         /// The equivalent (integral surface: nominal) control, B u = −ṡ|u=0 (− λ s₀),
-        /// solved at run time; `Err(SingularGain)` where B is singular or its Hadamard ratio
+        /// solved at run time; `Err(InvalidGain)` for a surface parameter the certificate
+        /// cannot use (see [`Self::new`]), `Err(SingularGain)` where B is singular or its Hadamard ratio
         /// |det B|/Π‖B_j‖ is below `min_conditioning` (default √ε).
         #[inline]
         pub fn equivalent_control_checked(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<[#f; #mml], ::smc_runtime::ControlError> {
+            if let ::core::option::Option::Some(#bad) = self.__smc_invalid_surface() {
+                return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad });
+            }
+            self.__smc_equivalent_control(#x, #yd)
+        }
+
+        /// [`Self::equivalent_control_checked`] without the design-parameter test.
+        #[inline]
+        fn __smc_equivalent_control(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<[#f; #mml], ::smc_runtime::ControlError> {
             #check_inputs
             if !#finite {
                 return ::core::result::Result::Err(::smc_runtime::ControlError::NonFiniteInput);
@@ -1170,21 +1313,26 @@ fn mimo(
         #[must_use]
         #[inline]
         pub fn equivalent_control(&self, #x: #x_ty, #yd: #yd_ty) -> [#f; #mml] {
-            match self.equivalent_control_checked(#x, #yd) {
+            match self.__smc_equivalent_control(#x, #yd) {
                 ::core::result::Result::Ok(#u) => #u,
                 ::core::result::Result::Err(_) => [<#f>::NAN; #mml],
             }
         }
 
         /// One sample: B u = −ṡ|u=0 (− λ s₀) + v(s), with v_j from `reaching[j]` advanced by
-        /// `dt` (the reaching term is normalized: ṡ = v on the nominal model). On non-finite
-        /// input, a singular or ill-conditioned B, or overflow, the last good input is held,
+        /// `dt` (the reaching term is normalized: ṡ = v on the nominal model). On a design
+        /// parameter the certificate cannot use (`InvalidGain`, see [`Self::new`]; checked
+        /// first), non-finite input, a singular or ill-conditioned B, or overflow, the last good input is held,
         /// the reaching laws are not advanced, and the reason is kept in [`Self::fault`]. The
         /// held input is 0 before the first good sample, so a plant started exactly where B is
         /// singular and that does not move under u = 0 stays there: start elsewhere, or
         /// supply an open-loop input until [`Self::fault`] clears.
         #[inline]
         pub fn step(&mut self, #x: #x_ty, #yd: #yd_ty, #dt: #f) -> [#f; #mml] {
+            if let ::core::option::Option::Some(#bad) = self.__smc_invalid_gain() {
+                self.fault = ::core::option::Option::Some(::smc_runtime::ControlError::InvalidGain { index: #bad });
+                return self.last;
+            }
             #check_inputs
             if !#finite {
                 self.fault = ::core::option::Option::Some(::smc_runtime::ControlError::NonFiniteInput);

@@ -1,7 +1,7 @@
 //! The super-twisting algorithm (Levant 1993), discretised explicitly and implicitly.
 
 use super::finite_output;
-use crate::checked::{Checked, Status, valid_step};
+use crate::checked::{Checked, Status, finite_positive, valid_step};
 use crate::{Float, ReachingLaw};
 
 /// The super-twisting algorithm of Levant, "Sliding order and sliding accuracy in sliding mode
@@ -57,6 +57,16 @@ impl<F: Float> SuperTwisting<F> {
 }
 
 impl<F: Float> ReachingLaw<F> for SuperTwisting<F> {
+    fn invalid_gain(&self) -> Option<usize> {
+        if !finite_positive(self.alpha) {
+            Some(1)
+        } else if !finite_positive(self.beta) {
+            Some(2)
+        } else {
+            None
+        }
+    }
+
     #[inline]
     fn step(&mut self, s: F, dt: F) -> F {
         self.step_checked(s, dt).value
@@ -191,6 +201,16 @@ impl<F: Float> SuperTwistingImplicit<F> {
 }
 
 impl<F: Float> ReachingLaw<F> for SuperTwistingImplicit<F> {
+    fn invalid_gain(&self) -> Option<usize> {
+        if !finite_positive(self.alpha) {
+            Some(1)
+        } else if !finite_positive(self.beta) {
+            Some(2)
+        } else {
+            None
+        }
+    }
+
     #[inline]
     fn step(&mut self, s: F, dt: F) -> F {
         self.step_checked(s, dt).value
