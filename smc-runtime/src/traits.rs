@@ -172,8 +172,10 @@ pub enum ControlError {
     /// and the further parameters continue after them, as each controller's `new` documents:
     /// the weights c_1..c_n of `with_weights` (backstepping, `n+1..=2n`), the adaptation
     /// gains γ_1..γ_p (`n+1..=n+p`), the filters (DSC: τ of filter j is `n+j`; command filter:
-    /// ω_n of filter j is `n+2j−1` and ζ is `n+2j`). `index: 0` is a sliding surface whose
-    /// coefficients are each positive but whose polynomial is not Hurwitz.
+    /// ω_n of filter j is `n+2j−1` and ζ is `n+2j`); sliding mode: `1..=K` the entries of `c`
+    /// (a surface whose coefficients are positive but whose polynomial is not Hurwitz reports
+    /// the position of its c_0), then the surface's exponent γ or λ if it has one, then one
+    /// index per reaching law (which of its gains: `ReachingLaw::invalid_gain`).
     InvalidGain {
         /// Which design parameter (1-based; see above).
         index: usize,
@@ -190,9 +192,6 @@ impl core::fmt::Display for ControlError {
             ControlError::NonFiniteOutput => write!(f, "the control overflowed"),
             ControlError::InvalidStep => {
                 write!(f, "the sample time is not a finite positive number")
-            }
-            ControlError::InvalidGain { index: 0 } => {
-                write!(f, "the sliding surface is not Hurwitz")
             }
             ControlError::InvalidGain { index } => {
                 write!(
