@@ -323,14 +323,23 @@ pub(crate) fn write(u: &mut Unit, m: &Model, lp: &LinearlyParametrized, law: &Ad
     };
     let mut outputs = vec!["out[0]".to_string()];
     outputs.extend((0..np).map(|j| format!("out[{}]", 1 + j)));
+    let mut param_checks = u.positive_checks("g->k", n, 0);
+    param_checks.push_str(&u.positive_checks("g->gamma", np, n));
+    u.invalid_gain_fn(
+        "the gains k_1..k_n (index i) and the adaptation gains γ_1..γ_P (index n + j)",
+        &param_checks,
+    );
     u.public(
         "The control in *u and the update law in rate together, or why they cannot be computed\n\
-         (u and rate untouched): NON_FINITE_INPUT for a non-finite x or yd, i > 0 for an input\n\
+         (u and rate untouched): INVALID_GAIN - i for a gain k_i or γ_j that is not finite and\n\
+         positive (see invalid_gain; tested first), NON_FINITE_INPUT for a non-finite x or yd,\n\
+         i > 0 for an input\n\
          gain with |g_i(x)| ≤ min_gain, NON_FINITE_OUTPUT for a result that overflowed.",
         &format!("int {pre}_law_checked({st_common}, {ty} *u, {ty} rate[{np}])"),
         &["st", "p", "g", "x", "yd", "u", "rate"],
         &format!(
             "    {ty} gamma[{np}];\n    {ty} out[{k}];\n    int j;\n    \
+             const int ge = {pre}_invalid_gain(g);\n    if (ge != {up}_OK) {{\n        return ge;\n    }}\n    \
              if (!({finite})) {{\n        return {up}_NON_FINITE_INPUT;\n    }}\n{gain_checks}    \
              {pre}_effective_gamma(st, p, g, x, yd, gamma);\n    {pre}_eval_law(p, g, st->theta_hat, gamma, x, yd, out);\n    \
              if (!({finite_out})) {{\n        return {up}_NON_FINITE_OUTPUT;\n    }}\n    \

@@ -30,7 +30,7 @@ pub(crate) fn write(u: &mut Unit, m: &Model, p: &StrictFeedback, law: &Law) {
     let gains_fields = [
         (
             format!("{ty} k[{n}]"),
-            "gains k_1..k_n > 0 (required)".to_string(),
+            "gains k_1..k_n, finite and > 0 (required; otherwise the checked calls and step() refuse them: INVALID_GAIN - i)".to_string(),
         ),
         (
             format!("{ty} min_gain"),
@@ -127,7 +127,8 @@ pub(crate) fn write(u: &mut Unit, m: &Model, p: &StrictFeedback, law: &Law) {
     u.public(
         "The control u = α_n(x, yd). Where an input gain g_i(x) vanishes the law divides by\n\
          zero and returns ±∞ or NaN, as IEEE 754 division does; non-finite input propagates.\n\
-         Use the checked variant to be told instead.",
+         Gains that are not finite and positive are used as given (no certificate when a gain\n\
+         is not positive). Use the checked variant to be told instead.",
         &format!("{ty} {pre}_control({common})"),
         &a,
         &format!("    {ty} out[1];\n    {pre}_eval_control({call}, out);\n    return out[0];\n"),
@@ -145,14 +146,23 @@ pub(crate) fn write(u: &mut Unit, m: &Model, p: &StrictFeedback, law: &Law) {
         })
         .collect();
     let k = varying.len();
+    let mut gain_checks = u.positive_checks("g->k", n, 0);
+    let mut what = "the gains k_1..k_n (index i)".to_string();
+    if law.weights.is_some() {
+        gain_checks.push_str(&u.positive_checks("g->weights", n, n));
+        what.push_str(" and the weights c_1..c_n (index n + i)");
+    }
+    u.invalid_gain_fn(&what, &gain_checks);
     u.public(
-        "The control in *u, or why it cannot be computed (u untouched): NON_FINITE_INPUT for a\n\
-         non-finite x or yd, i > 0 for an input gain with |g_i(x)| ≤ min_gain, NON_FINITE_OUTPUT\n\
+        "The control in *u, or why it cannot be computed (u untouched): INVALID_GAIN - i for a\n\
+         design parameter that is not finite and positive (see invalid_gain; tested first),\n\
+         NON_FINITE_INPUT for a non-finite x or yd, i > 0 for an input gain with |g_i(x)| ≤ min_gain, NON_FINITE_OUTPUT\n\
          for a result that overflowed.",
         &format!("int {pre}_control_checked({common}, {ty} *u)"),
         &["p", "g", "x", "yd", "u"],
         &format!(
-            "    {ty} out[{len}];\n    if (!({finite})) {{\n        return {up}_NON_FINITE_INPUT;\n    }}\n    \
+            "    {ty} out[{len}];\n    const int ge = {pre}_invalid_gain(g);\n    if (ge != {up}_OK) {{\n        return ge;\n    }}\n    \
+             if (!({finite})) {{\n        return {up}_NON_FINITE_INPUT;\n    }}\n    \
              {pre}_eval_checked({call}, out);\n{checks}    if (!isfinite(out[{k}])) {{\n        return {up}_NON_FINITE_OUTPUT;\n    }}\n    \
              *u = out[{k}];\n    return {up}_OK;\n",
             len = k + 1,

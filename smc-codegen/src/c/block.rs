@@ -154,14 +154,18 @@ pub(crate) fn write(u: &mut Unit, m: &Model, p: &BlockStrictFeedback, law: &Bloc
     let write_u: String = (0..mm)
         .map(|j| format!("    u[{j}] = out[{}];\n", first_u + j))
         .collect();
+    let gain_checks = u.positive_checks("g->k", n, 0);
+    u.invalid_gain_fn("the gains k_1..k_N (index i, state order)", &gain_checks);
     u.public(
-        "The control in u, or why it cannot be computed (u untouched): NON_FINITE_INPUT for a\n\
+        "The control in u, or why it cannot be computed (u untouched): INVALID_GAIN - i for a\n\
+         gain k_i that is not finite and positive (tested first), NON_FINITE_INPUT for a\n\
          non-finite x or yd, i > 0 for an input matrix G_i singular or ill-conditioned at this\n\
          state (i the block), NON_FINITE_OUTPUT for a result that overflowed.",
         &format!("int {pre}_control_checked({common}, {ty} u[{mm}])"),
         &["p", "g", "x", "yd", "u"],
         &format!(
-            "    {ty} out[{len}];\n    if (!({finite})) {{\n        return {up}_NON_FINITE_INPUT;\n    }}\n    \
+            "    {ty} out[{len}];\n    const int ge = {pre}_invalid_gain(g);\n    if (ge != {up}_OK) {{\n        return ge;\n    }}\n    \
+             if (!({finite})) {{\n        return {up}_NON_FINITE_INPUT;\n    }}\n    \
              {pre}_eval_checked({call}, out);\n{checks}    if (!({finite_out})) {{\n        return {up}_NON_FINITE_OUTPUT;\n    }}\n\
              {write_u}    return {up}_OK;\n",
             len = checked_roots.len(),

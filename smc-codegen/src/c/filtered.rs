@@ -75,7 +75,7 @@ pub(crate) fn write(u: &mut Unit, m: &Model, f: &Filtered) {
     } else {
         fields.push((
             format!("{ty} tau[{nf}]"),
-            "time constants τ_2..τ_n [s] of the first-order filters (required; ≤ 0: pass-through)"
+            "time constants τ_2..τ_n [s] of the first-order filters (required, finite and > 0: step() refuses others)"
                 .to_string(),
         ));
         defaults.extend((0..nf).map(|i| (format!("tau[{i}]"), "NAN".to_string())));
@@ -271,14 +271,33 @@ pub(crate) fn write(u: &mut Unit, m: &Model, f: &Filtered) {
             .collect()
     };
     let outputs_finite = all_finite(&elements("out", n));
+    let mut param_checks = u.positive_checks("g->k", n, 0);
+    let what = if cf {
+        let wn = u.positive_check("g->filter[i].omega_n", &format!("{} + 2 * i", n + 1));
+        let ze = u.positive_check("g->filter[i].zeta", &format!("{} + 2 * i", n + 2));
+        let body: String = format!("{wn}{ze}")
+            .lines()
+            .map(|l| format!("    {l}\n"))
+            .collect();
+        param_checks.push_str(&format!("    for (i = 0; i < {nf}; i++) {{\n{body}    }}\n"));
+        "the gains k_1..k_n (index i) and each command filter's ωₙ and ζ (filter j = 1..n−1:\n\
+         index n + 2j − 1 and n + 2j)"
+    } else {
+        param_checks.push_str(&u.positive_checks("g->tau", nf, n));
+        "the gains k_1..k_n (index i) and the filters' time constants τ (filter j = 1..n−1:\n\
+         index n + j)"
+    };
+    u.invalid_gain_fn(what, &param_checks);
     u.public(
         "The control of this sample in *u (filters not advanced), or why step() would hold its\n\
-         output (u untouched): NON_FINITE_INPUT for a non-finite x, yd[0] or yd[1], i > 0 for an\n\
+         output (u untouched): INVALID_GAIN - i for a design parameter that is not finite and\n\
+         positive (see invalid_gain; tested first), NON_FINITE_INPUT for a non-finite x, yd[0] or yd[1], i > 0 for an\n\
          input gain with |g_i(x)| ≤ min_gain, NON_FINITE_OUTPUT for an overflow.",
         &format!("int {pre}_control_checked({st_common}, {ty} *u)"),
         &["st", "p", "g", "x", "yd", "u"],
         &format!(
-            "    {filter} f[{nf}];\n    {ty} xc[{nf}];\n    {ty} rate[{nf}];\n    {ty} out[{k}];\n    \
+            "    {filter} f[{nf}];\n    {ty} xc[{nf}];\n    {ty} rate[{nf}];\n    {ty} out[{k}];\n    int ge;\n    \
+             ge = {pre}_invalid_gain(g);\n    if (ge != {up}_OK) {{\n        return ge;\n    }}\n    \
              if (!({finite})) {{\n        return {up}_NON_FINITE_INPUT;\n    }}\n    \
              {pre}_filters_now(st, p, g, x, yd, f);\n    {pre}_read_filters(f, g, xc, rate);\n    \
              {pre}_eval_step(p, g, x, yd, xc, rate{xi_arg}, out);\n{checks}    if (!({outputs_finite})) {{\n        return {up}_NON_FINITE_OUTPUT;\n    }}\n    \
@@ -326,7 +345,8 @@ pub(crate) fn write(u: &mut Unit, m: &Model, f: &Filtered) {
         &format!(
             "One sample: the law's u⁰ from the filters' states at this sample through the input\n\
              limit (magnitude, then rate), then the filters (and ξ) advanced by dt with the virtual\n\
-             controls held. On a non-finite x, yd[0] or yd[1], a vanishing input gain or an overflow,\n\
+             controls held. On a design parameter that is not finite and positive (INVALID_GAIN - i,\n\
+             see invalid_gain), a non-finite x, yd[0] or yd[1], a vanishing input gain or an overflow,\n\
              the last good control is held, nothing advances, and st->fault says why; a dt that is\n\
              not a finite positive number gives this sample's control but advances nothing\n\
              (INVALID_STEP). {limit_doc}"
@@ -339,7 +359,8 @@ pub(crate) fn write(u: &mut Unit, m: &Model, f: &Filtered) {
         ),
         &["st", "p", "g", "x", "yd", "dt"],
         &format!(
-            "    {filter} f[{nf}];\n    {ty} xc[{nf}];\n    {ty} rate[{nf}];\n    {ty} out[{k}];\n    {ty} applied;\n    int i;\n    \
+            "    {filter} f[{nf}];\n    {ty} xc[{nf}];\n    {ty} rate[{nf}];\n    {ty} out[{k}];\n    {ty} applied;\n    int i;\n    int ge;\n    \
+             ge = {pre}_invalid_gain(g);\n    if (ge != {up}_OK) {{\n        st->fault = ge;\n        return st->last;\n    }}\n    \
              if (!({finite})) {{\n        st->fault = {up}_NON_FINITE_INPUT;\n        return st->last;\n    }}\n    \
              {pre}_filters_now(st, p, g, x, yd, f);\n    {pre}_read_filters(f, g, xc, rate);\n    \
              {pre}_eval_step(p, g, x, yd, xc, rate{xi_arg}, out);\n{checks}    \

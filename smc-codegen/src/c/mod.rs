@@ -443,12 +443,58 @@ impl Unit {
         self.public(
             "Sets every gain: the optional ones to the Rust controller's defaults, the required \
              ones (those without a default) to NaN, so a gain left unset shows as a NaN control \
-             (and NON_FINITE_OUTPUT from the checked variant) instead of a silently wrong one.",
+             (and INVALID_GAIN - i, or NON_FINITE_OUTPUT, from the checked calls) instead of a \
+             silently wrong one.",
             &format!("void {p}_default_gains({p}_gains *g)"),
             &["g"],
             &set,
         );
         self.api.gains = defaults.iter().map(|(path, _)| path.clone()).collect();
+    }
+
+    /// `    if (!(isfinite(e) && e > 0)) { return <P>_INVALID_GAIN - (index); }`: the test of one
+    /// design parameter the certificate needs finite and positive (`index` a C expression,
+    /// 1-based as `ControlError::InvalidGain` numbers it).
+    pub fn positive_check(&self, e: &str, index: &str) -> String {
+        let (up, zero) = (self.p().to_uppercase(), self.t.lit(0.0));
+        format!(
+            "    if (!(isfinite({e}) && {e} > {zero})) {{\n        return {up}_INVALID_GAIN - ({index});\n    }}\n"
+        )
+    }
+
+    /// [`Unit::positive_check`] of `len` array entries `{array}[i]`, numbered from
+    /// `offset + 1`.
+    pub fn positive_checks(&self, array: &str, len: usize, offset: usize) -> String {
+        if len == 0 {
+            return String::new();
+        }
+        let check = self.positive_check(&format!("{array}[i]"), &format!("{} + i", offset + 1));
+        let check: String = check.lines().map(|l| format!("    {l}\n")).collect();
+        format!("    for (i = 0; i < {len}; i++) {{\n{check}    }}\n")
+    }
+
+    /// The public `int <p>_invalid_gain(const <p>_gains *g)`: `<P>_OK`, or the code of the
+    /// first design parameter the certificate cannot use. `what` says what it tests (after
+    /// "Tests "), `checks` is its body (it may use `int i`). The checked calls and `step` call
+    /// it first.
+    pub fn invalid_gain_fn(&mut self, what: &str, checks: &str) {
+        let (p, up) = (self.p().to_string(), self.p().to_uppercase());
+        let decl = if checks.contains("[i]") {
+            "    int i;\n"
+        } else {
+            ""
+        };
+        self.public(
+            &format!(
+                "Tests {what}: the design parameters the certificate needs finite and positive.\n\
+                 {up}_OK, or {up}_INVALID_GAIN - i for the first that is not (zero, negative, NaN\n\
+                 or infinite), i numbered as smc_runtime::ControlError::InvalidGain {{ index: i }}.\n\
+                 The checked calls and step() call it first (step() then holds its output)."
+            ),
+            &format!("int {p}_invalid_gain(const {p}_gains *g)"),
+            &["g"],
+            &format!("{decl}{checks}    return {up}_OK;\n"),
+        );
     }
 
     /// Backstepping's input limit (`smc_runtime::InputLimit`, applied by `step`): the gains
@@ -511,7 +557,7 @@ impl Unit {
             self.source
         );
         header.push_str(&format!(
-            " * Error codes mirror smc_runtime::ControlError: {up}_OK (0), {up}_NON_FINITE_INPUT,\n * {up}_NON_FINITE_OUTPUT, {up}_INVALID_STEP (negative), and i > 0 for\n * SingularGain {{ index: i }} (input gain g_i, or row i of a decoupling matrix).\n *\n * The derivation (the Rust controller's DERIVATION):\n *\n{derivation} */\n"
+            " * Error codes mirror smc_runtime::ControlError: {up}_OK (0), {up}_NON_FINITE_INPUT,\n * {up}_NON_FINITE_OUTPUT, {up}_INVALID_STEP (negative), i > 0 for\n * SingularGain {{ index: i }} (input gain g_i, or row i of a decoupling matrix), and\n * {up}_INVALID_GAIN - i (≤ -101) for InvalidGain {{ index: i }}: design parameter i (1-based:\n * the gains k_i, then the further parameters as {p}_invalid_gain documents) is not finite\n * and positive, so the certificate does not hold; the checked calls and step() refuse it.\n *\n * The derivation (the Rust controller's DERIVATION):\n *\n{derivation} */\n"
         ));
         header.push_str(&format!(
             "#ifndef {up}_H\n#define {up}_H\n\n#ifdef __cplusplus\nextern \"C\" {{\n#endif\n\n\
@@ -519,7 +565,7 @@ impl Unit {
              /** Operations (+ - * /, negations, calls) of the law's straight-line program after\n \
              * common-subexpression elimination: the Rust controller's OPS. */\n\
              #define {up}_OPS {ops}\n\n\
-             enum {{\n    {up}_OK = 0,\n    {up}_NON_FINITE_INPUT = -1,\n    {up}_NON_FINITE_OUTPUT = -2,\n    {up}_INVALID_STEP = -3\n}};\n\n\
+             enum {{\n    {up}_OK = 0,\n    {up}_NON_FINITE_INPUT = -1,\n    {up}_NON_FINITE_OUTPUT = -2,\n    {up}_INVALID_STEP = -3,\n    {up}_INVALID_GAIN = -100\n}};\n\n\
              /** The plant's parameters (the fields of the Rust struct). */\n\
              typedef struct {p}_params {{\n{params_body}}} {p}_params;\n\n",
             n = self.api.states,

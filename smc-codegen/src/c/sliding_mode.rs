@@ -44,6 +44,132 @@ fn reach_call(pre: &str, rl: ReachingLaw, state: &str, gains: &str, sigma: &str)
     }
 }
 
+/// Writes `<p>_invalid_gain` for the sliding-mode export: every entry of `c` finite and
+/// positive, each output's polynomial Hurwitz from order 3 (a port of
+/// `smc_runtime::surface::is_hurwitz`; the index of that output's c_0 if not), the terminal
+/// exponent in its range or λ finite and positive, then one index per reaching law at `laws`
+/// (C paths such as `g->reaching`), as `ReachingLaw::invalid_gain` of the Rust law tests it.
+/// The numbering is the Rust controller's (see its `new`).
+pub(super) fn write_invalid_gain(u: &mut Unit, law: &SmcLaw, rl: ReachingLaw, laws: &[String]) {
+    let (pre, ty, up) = (u.p().to_string(), u.ty(), u.p().to_uppercase());
+    let nc: usize = law.c.iter().map(Vec::len).sum();
+    let mut body = u.positive_checks("g->c", nc, 0);
+    let mut off = 0;
+    let mut orders: Vec<usize> = Vec::new();
+    for cs in &law.c {
+        let k = cs.len();
+        if k >= 3 && matches!(law.surface, Surface::Linear | Surface::Integral) {
+            body.push_str(&format!(
+                "    if (!{pre}_is_hurwitz_{k}(&g->c[{off}])) {{\n        return {up}_INVALID_GAIN - {};\n    }}\n",
+                off + 1
+            ));
+            if !orders.contains(&k) {
+                orders.push(k);
+            }
+        }
+        off += k;
+    }
+    for k in orders {
+        let (zero, one) = (u.t.lit(0.0), u.t.lit(1.0));
+        let w = k + 2;
+        let f = u.function(
+            &format!("static int {pre}_is_hurwitz_{k}(const {ty} c[{k}])"),
+            &["c"],
+            &format!(
+                "    {ty} a[{a}];\n    {ty} r0[{w}];\n    {ty} r1[{w}];\n    {ty} next[{w}];\n    int i;\n    int j;\n    \
+                 a[0] = {one};\n    for (i = 1; i <= {k}; i++) {{\n        a[i] = c[{k} - i];\n        if (!isfinite(a[i])) {{\n            return 0;\n        }}\n    }}\n    \
+                 for (j = 0; j < {w}; j++) {{\n        r0[j] = {zero};\n        r1[j] = {zero};\n    }}\n    \
+                 for (j = 0; j <= {k} / 2; j++) {{\n        r0[j] = a[2 * j];\n        if (2 * j < {k}) {{\n            r1[j] = a[2 * j + 1];\n        }}\n    }}\n    \
+                 for (i = 0; i < {k}; i++) {{\n        if (!(r1[0] > {zero})) {{\n            return 0;\n        }}\n        \
+                 for (j = 0; j + 1 < {w}; j++) {{\n            next[j] = (r1[0] * r0[j + 1] - r0[0] * r1[j + 1]) / r1[0];\n        }}\n        next[{w} - 1] = {zero};\n        \
+                 for (j = 0; j < {w}; j++) {{\n            r0[j] = r1[j];\n            r1[j] = next[j];\n        }}\n    }}\n    return 1;\n",
+                a = k + 1,
+            ),
+        );
+        u.body.push_str(&format!(
+            "/* smc_runtime::surface::is_hurwitz: λ^{k} + c[{}] λ^{} + … + c[0] by Routh–Hurwitz. */\n{f}\n",
+            k - 1,
+            k - 1
+        ));
+    }
+    let (zero, one, two) = (u.t.lit(0.0), u.t.lit(1.0), u.t.lit(2.0));
+    let mut what = format!("the surface coefficients c[0..{nc}] (index i + 1)");
+    match law.surface {
+        Surface::Terminal | Surface::NonsingularTerminal => {
+            let (lo, hi, range) = if law.surface == Surface::Terminal {
+                (&zero, &one, "0 < γ < 1")
+            } else {
+                (&one, &two, "1 < γ < 2")
+            };
+            body.push_str(&format!(
+                "    if (!(g->exponent > {lo} && g->exponent < {hi})) {{\n        return {up}_INVALID_GAIN - {};\n    }}\n",
+                nc + 1
+            ));
+            what.push_str(&format!(", the exponent ({range}, index {})", nc + 1));
+        }
+        Surface::Integral => {
+            body.push_str(&u.positive_check("g->lambda", &(nc + 1).to_string()));
+            what.push_str(&format!(", λ (index {})", nc + 1));
+        }
+        Surface::Linear => {}
+    }
+    let base = nc + usize::from(law.surface != Surface::Linear);
+    let finite_nonneg = |e: &str| format!("(isfinite({e}) && {e} >= {zero})");
+    let pos = |e: &str| format!("(isfinite({e}) && {e} > {zero})");
+    for (j, path) in laws.iter().enumerate() {
+        let ok = match rl {
+            ReachingLaw::Sign | ReachingLaw::Saturation | ReachingLaw::Tanh => {
+                pos(&format!("{path}.k"))
+            }
+            ReachingLaw::ConstantProportional => format!(
+                "{} && {}",
+                pos(&format!("{path}.k")),
+                finite_nonneg(&format!("{path}.q"))
+            ),
+            ReachingLaw::PowerRate => format!(
+                "{} && {}",
+                pos(&format!("{path}.k")),
+                pos(&format!("{path}.a"))
+            ),
+            ReachingLaw::SuperTwisting | ReachingLaw::SuperTwistingImplicit => format!(
+                "{} && {}",
+                pos(&format!("{path}.alpha")),
+                pos(&format!("{path}.beta"))
+            ),
+            ReachingLaw::Twisting => format!(
+                "{} && {} && {path}.r1 > {path}.r2",
+                pos(&format!("{path}.r1")),
+                pos(&format!("{path}.r2"))
+            ),
+            ReachingLaw::AdaptivePlestan
+            | ReachingLaw::AdaptiveSigmaModification
+            | ReachingLaw::AdaptiveDeadZone => continue,
+        };
+        body.push_str(&format!(
+            "    if (!({ok})) {{\n        return {up}_INVALID_GAIN - {};\n    }}\n",
+            base + j + 1
+        ));
+    }
+    if !matches!(
+        rl,
+        ReachingLaw::AdaptivePlestan
+            | ReachingLaw::AdaptiveSigmaModification
+            | ReachingLaw::AdaptiveDeadZone
+    ) {
+        what.push_str(&format!(
+            " and the reaching law{} (index {}{}: the gains its reaching condition needs)",
+            if laws.len() > 1 { "s" } else { "" },
+            base + 1,
+            if laws.len() > 1 {
+                format!("..{}", base + laws.len())
+            } else {
+                String::new()
+            }
+        ));
+    }
+    u.invalid_gain_fn(&what, &body);
+}
+
 /// `(member path, default)` of every gain of the law at `path` (`reaching`, `reaching[1]`).
 fn law_defaults(u: &Unit, rl: ReachingLaw, path: &str) -> Vec<(String, String)> {
     rl.gains()
@@ -264,7 +390,10 @@ pub(crate) fn write(
     );
     let common = format!("{}, {}, {}", u.pg_decl(), u.x_decl(), u.yd_decl());
     let gain_doc =
-        "Where the input gain b(x) vanishes it divides by zero (±∞ or NaN, as IEEE 754 does).";
+        "Where the input gain b(x) vanishes it divides by zero (±∞ or NaN, as IEEE 754 does); \
+         design parameters that are not finite and positive are used as given (no certificate).";
+    write_invalid_gain(u, law, rl, &["g->reaching".to_string()]);
+    let ge = format!("    const int ge = {pre}_invalid_gain(g);\n");
 
     if stateful {
         let init_reach = if rl.has_state() {
@@ -295,7 +424,8 @@ pub(crate) fn write(
             String::new()
         };
         u.public(
-            "One sample: u = u_eq + (reaching term), the reaching law advanced by dt. On a\n\
+            "One sample: u = u_eq + (reaching term), the reaching law advanced by dt. On a design\n\
+             parameter that is not finite and positive (INVALID_GAIN - i, see invalid_gain), a\n\
              non-finite input, a vanishing input gain or an overflow, the last good input is held\n\
              (0 before the first), the reaching law is not advanced, and st->fault says why; a dt\n\
              that is not a finite positive number gives this sample's control but advances\n\
@@ -303,7 +433,8 @@ pub(crate) fn write(
             &format!("{ty} {pre}_step({pre}_state *st, {common}, {ty} dt)"),
             &["st", "p", "g", "x", "yd", "dt"],
             &format!(
-                "{locals}    if (!({finite})) {{\n        st->fault = {up}_NON_FINITE_INPUT;\n        return st->last;\n    }}\n{eval}    \
+                "{locals}{ge}    if (ge != {up}_OK) {{\n        st->fault = ge;\n        return st->last;\n    }}\n    \
+                 if (!({finite})) {{\n        st->fault = {up}_NON_FINITE_INPUT;\n        return st->last;\n    }}\n{eval}    \
                  if (!(b > g->min_gain || b < -g->min_gain)) {{\n        st->fault = 1;\n        return st->last;\n    }}\n{sig}    \
                  if (!(isfinite(sigma) && isfinite(ueq))) {{\n        st->fault = {up}_NON_FINITE_OUTPUT;\n        return st->last;\n    }}\n    \
                  v = {r};\n    uu = {combine};\n    if (!isfinite(uu)) {{\n        st->fault = {up}_NON_FINITE_OUTPUT;\n        return st->last;\n    }}\n    \
@@ -329,7 +460,7 @@ pub(crate) fn write(
         );
         u.public(
             "The control step() would give now in *u (the state is not advanced), or why it would\n\
-             hold its output (u untouched): NON_FINITE_INPUT, 1 for a vanishing input gain,\n\
+             hold its output (u untouched): INVALID_GAIN - i, NON_FINITE_INPUT, 1 for a vanishing input gain,\n\
              NON_FINITE_OUTPUT; INVALID_STEP (u set) for an unusable dt.",
             &format!("int {pre}_control_checked({st_common}, {ty} dt, {ty} *u)"),
             &["st", "p", "g", "x", "yd", "dt", "u"],
@@ -350,13 +481,15 @@ pub(crate) fn write(
             ),
         );
         u.public(
-            "The control in *u, or why it cannot be computed (u untouched): NON_FINITE_INPUT for a\n\
-             non-finite x or yd, 1 for an input gain with |b| ≤ min_gain, NON_FINITE_OUTPUT for an\n\
+            "The control in *u, or why it cannot be computed (u untouched): INVALID_GAIN - i for a\n\
+             design parameter that is not finite and positive (see invalid_gain; tested first),\n\
+             NON_FINITE_INPUT for a non-finite x or yd, 1 for an input gain with |b| ≤ min_gain, NON_FINITE_OUTPUT for an\n\
              overflow.",
             &format!("int {pre}_control_checked({common}, {ty} *u)"),
             &["p", "g", "x", "yd", "u"],
             &format!(
-                "{locals}    if (!({finite})) {{\n        return {up}_NON_FINITE_INPUT;\n    }}\n{eval}    \
+                "{locals}{ge}    if (ge != {up}_OK) {{\n        return ge;\n    }}\n    \
+                 if (!({finite})) {{\n        return {up}_NON_FINITE_INPUT;\n    }}\n{eval}    \
                  if (!(b > g->min_gain || b < -g->min_gain)) {{\n        return 1;\n    }}\n{sig}    \
                  if (!(isfinite(sigma) && isfinite(ueq))) {{\n        return {up}_NON_FINITE_OUTPUT;\n    }}\n    \
                  v = {r};\n    uu = {combine};\n    if (!isfinite(uu)) {{\n        return {up}_NON_FINITE_OUTPUT;\n    }}\n    \

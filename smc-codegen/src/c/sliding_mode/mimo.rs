@@ -31,6 +31,10 @@ pub(super) fn write(u: &mut Unit, m: &Model, law: &SmcLaw, rl: ReachingLaw) {
     w.gains(u);
     w.state(u);
     w.programs(u, m);
+    let laws: Vec<String> = (0..law.outputs.len())
+        .map(|j| format!("g->reaching[{j}]"))
+        .collect();
+    super::write_invalid_gain(u, law, rl, &laws);
     if w.stateful {
         w.stateful_functions(u);
     } else {
@@ -299,7 +303,8 @@ impl<'a> Mimo<'a> {
         let reach = reach_call(pre, self.rl, "", "g->reaching[j]", "out[j]");
         let fail = format!("if (e != {up}_OK) {{\n    return e;\n}}\n");
         let body = format!(
-            "{locals}if (!({finite})) {{\n    return {up}_NON_FINITE_INPUT;\n}}\n\
+            "{locals}e = {pre}_invalid_gain(g);\nif (e != {up}_OK) {{\n    return e;\n}}\n\
+             if (!({finite})) {{\n    return {up}_NON_FINITE_INPUT;\n}}\n\
              {pre}_eval_step(p, g, x, yd, out);\n{{\n{inner}}}\n{fail}{copy}return {up}_OK;\n",
             locals = self.locals(),
             finite = self.finite,
@@ -317,8 +322,9 @@ impl<'a> Mimo<'a> {
             copy = self.each("u[j] = sol[j];\n"),
         );
         u.public(
-            "The control in u, or why it cannot be computed (u untouched): NON_FINITE_INPUT for a\n\
-             non-finite x or yd; i > 0 (SingularGain, i the row of B with the smallest Σ_k |B_ik|)\n\
+            "The control in u, or why it cannot be computed (u untouched): INVALID_GAIN - i for a\n\
+             design parameter that is not finite and positive (see invalid_gain; tested first),\n\
+             NON_FINITE_INPUT for a non-finite x or yd; i > 0 (SingularGain, i the row of B with the smallest Σ_k |B_ik|)\n\
              where the decoupling matrix B is singular or its Hadamard ratio is below\n\
              min_conditioning; NON_FINITE_OUTPUT for an overflow. B u = −a is solved first (as the\n\
              Rust step probes B), then B u = −a + v(s).",
@@ -408,20 +414,23 @@ impl<'a> Mimo<'a> {
             self.solve(),
         );
         let body = format!(
-            "{locals}if (!({finite})) {{\n{nonfinite}}}\n{pre}_eval_step(p, g, x, yd, out);\n{{\n{inner}}}\n\
+            "{locals}e = {pre}_invalid_gain(g);\nif (e != {up}_OK) {{\n{invalid}}}\n\
+             if (!({finite})) {{\n{nonfinite}}}\n{pre}_eval_step(p, g, x, yd, out);\n{{\n{inner}}}\n\
              if (e != {up}_OK) {{\n{failed}}}\n{keep}\
              if (!(dt > {zero} && isfinite(dt))) {{\n    st->fault = {up}_INVALID_STEP;\n    return;\n}}\n\
              {advance}st->fault = {up}_OK;\n",
             locals = self.locals(),
             finite = self.finite,
             nonfinite = ind(1, &hold(&format!("{up}_NON_FINITE_INPUT"))),
+            invalid = ind(1, &hold("e")),
             inner = ind(1, &inner),
             failed = ind(1, &hold("e")),
             keep = self.each("st->last[j] = sol[j];\nu[j] = sol[j];\n"),
         );
         u.public(
             "One sample: B u = −a (− λ s₀) + v(σ), v_j from reaching law j advanced by dt, written to\n\
-             u. B u = −a (− λ s₀) is solved first: where that fails (non-finite input, B singular\n\
+             u. A design parameter that is not finite and positive (INVALID_GAIN - i, see\n\
+             invalid_gain) holds the last good input. B u = −a (− λ s₀) is solved first: where that fails (non-finite input, B singular\n\
              or its Hadamard ratio below min_conditioning: i > 0 the row with the smallest\n\
              Σ_k |B_ik|, an overflow) no reaching law advances; where either solve fails the last\n\
              good input is held (0 before the first) and st->fault says why. A dt that is not a\n\
@@ -441,7 +450,7 @@ impl<'a> Mimo<'a> {
         );
         u.public(
             "The control step() would give now in u (the state is not advanced), or why it would\n\
-             hold its output (u untouched): NON_FINITE_INPUT, i > 0 for a singular or\n\
+             hold its output (u untouched): INVALID_GAIN - i, NON_FINITE_INPUT, i > 0 for a singular or\n\
              ill-conditioned decoupling matrix, NON_FINITE_OUTPUT; INVALID_STEP (u set) for an\n\
              unusable dt.",
             &format!("int {pre}_control_checked({st_common}, {ty} dt, {ty} u[{mm}])"),
