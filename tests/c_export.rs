@@ -193,7 +193,78 @@ fn vanishing_gains_give_the_same_codes() {
     non_finite(&mut a, &mut c, |x: &[f64; 2], yd: &[f64; 3]| {
         code(ctrl.control_checked(x, yd))
     });
+    // Invalid gains k_i: InvalidGain { index: i } on both sides.
+    let (x, yd) = ([0.5, 0.7], [0.1, 0.0, 0.0]);
+    for (i, good) in [(0, 2.0), (1, 3.0)] {
+        let refused = invalid_parameter(
+            &mut a,
+            &mut c,
+            &format!("k[{i}]"),
+            good,
+            &x,
+            &yd,
+            0.0,
+            &mut |v| {
+                let mut bad = ctrl;
+                bad.gains[i] = v;
+                code(bad.control_checked(&x, &yd))
+            },
+        );
+        assert_eq!(refused, INVALID.len());
+    }
     a.check("vanishing gains", F64_REL);
+}
+
+/// The values no certificate accepts as a gain.
+const INVALID: [f64; 5] = [-30.0, 0.0, -0.0, f64::NAN, f64::INFINITY];
+
+/// Design parameter `path` (a C member) set in turn to each of `INVALID` on both sides:
+/// `rust(v)` is the Rust code with that value (its `control_checked`, or its `step`'s fault),
+/// and the C checked call (and, for a stateful design, `step` from `init`, holding 0) must
+/// give the same. `path` is set back to `good` after. Returns the number of refusals.
+#[allow(clippy::too_many_arguments)]
+fn invalid_parameter(
+    a: &mut Agreement,
+    c: &mut CPlant,
+    path: &str,
+    good: f64,
+    x: &[f64],
+    yd: &[f64],
+    dt: f64,
+    rust: &mut dyn FnMut(f64) -> i32,
+) -> usize {
+    let mut refused = 0;
+    for v in INVALID {
+        c.gain(path, v);
+        let r = rust(v);
+        refused += usize::from(r <= -101);
+        let what = format!("{path} = {v}");
+        let multi = c.api.inputs > 1;
+        let k = if multi {
+            c.controls_checked(x, yd, dt).0
+        } else {
+            c.control_checked(x, yd, dt).0
+        };
+        a.code(&what, k, r);
+        if c.api.stateful {
+            c.init();
+            let (u, f) = if multi {
+                let (u, f) = c.steps(x, yd, dt);
+                (u.iter().map(|v| v.abs()).sum(), f)
+            } else {
+                c.step(x, yd, dt)
+            };
+            a.code(&what, f, r);
+            if r != 0 {
+                a.value(&format!("{what}: held"), u, 0.0);
+            }
+        }
+    }
+    c.gain(path, good);
+    if c.api.stateful {
+        c.init();
+    }
+    refused
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -226,8 +297,37 @@ fn servo_points(rng: &mut Rng) -> ([f64; 2], [f64; 3]) {
     )
 }
 
+/// The first gain of a reaching law (`k`), for the invalid-gain comparison.
+trait FirstGain {
+    fn set_first_gain(&mut self, v: f64);
+}
+
+impl FirstGain for Saturation<f64> {
+    fn set_first_gain(&mut self, v: f64) {
+        self.k = v;
+    }
+}
+
+impl FirstGain for Sign<f64> {
+    fn set_first_gain(&mut self, v: f64) {
+        self.k = v;
+    }
+}
+
+impl FirstGain for Tanh<f64> {
+    fn set_first_gain(&mut self, v: f64) {
+        self.k = v;
+    }
+}
+
+impl FirstGain for PowerRate<f64> {
+    fn set_first_gain(&mut self, v: f64) {
+        self.k = v;
+    }
+}
+
 /// A stateless reaching law: C `control`/`control_checked` against Rust `step`.
-fn servo_with<R: ReachingLaw<f64> + Copy>(
+fn servo_with<R: ReachingLaw<f64> + Copy + FirstGain>(
     law_name: &str,
     law: R,
     set: &[(&str, f64)],
@@ -279,6 +379,24 @@ fn servo_with<R: ReachingLaw<f64> + Copy>(
         let _ = fresh.step(x, yd, 5e-5);
         fault_code(fresh.fault())
     });
+    // An invalid surface coefficient (index 1) or reaching gain (index 2: the law).
+    let (x, yd) = servo_points(&mut rng);
+    let refused = invalid_parameter(&mut a, &mut c, "c[0]", 50.0, &x, &yd, 0.0, &mut |v| {
+        let mut bad = ServoSlidingMode::new(plant, [v], law);
+        bad.step(&x, &yd, 5e-5);
+        fault_code(bad.fault())
+    });
+    assert_eq!(refused, INVALID.len());
+    let (k, good) = set[0];
+    let refused = invalid_parameter(&mut a, &mut c, k, good, &x, &yd, 0.0, &mut |v| {
+        let mut bad = ServoSlidingMode::new(plant, [50.0], law);
+        let mut l = law;
+        l.set_first_gain(v);
+        bad.reaching = l;
+        bad.step(&x, &yd, 5e-5);
+        fault_code(bad.fault())
+    });
+    assert_eq!(refused, INVALID.len());
     a.check(&format!("servo, {law_name}"), F64_REL);
 }
 
@@ -521,6 +639,30 @@ fn link_analytic_agrees() {
         analytic_point!(a, c, ctrl, x, yd);
     }
     a.check("link, analytic, weights [1, 4, 0.25]", F64_REL);
+    // The C weights are plain members (the Rust with_weights refuses such weights, so its
+    // controller never has them): weight c_i is design parameter n + i.
+    let (x, yd) = link_points(&mut rng);
+    let mut a = Agreement::default();
+    let refused = invalid_parameter(&mut a, &mut c, "weights[1]", 4.0, &x, &yd, 0.0, &mut |_| {
+        -100 - 5
+    });
+    assert_eq!(refused, INVALID.len());
+    let refused = invalid_parameter(
+        &mut a,
+        &mut c,
+        "k[2]",
+        LINK_GAINS[2],
+        &x,
+        &yd,
+        0.0,
+        &mut |v| {
+            let mut bad = ctrl;
+            bad.gains[2] = v;
+            code(bad.control_checked(&x, &yd))
+        },
+    );
+    assert_eq!(refused, INVALID.len());
+    a.check("link, analytic, invalid gains and weights", F64_REL);
 }
 
 #[test]
@@ -560,6 +702,40 @@ fn link_dsc_agrees() {
         5e-4,
     );
     a.check("link, DSC", F64_REL);
+    // Invalid gains and time constants: the same codes from control_checked and step.
+    let mut a = Agreement::default();
+    let fresh = LinkDscBackstepping::new(
+        plant,
+        LINK_GAINS,
+        [FirstOrderFilter::new(tau[0]), FirstOrderFilter::new(tau[1])],
+    );
+    let (x, yd) = link_points(&mut rng);
+    let step_code = |mut ctrl: LinkDscBackstepping| {
+        ctrl.step(&x, &yd, 5e-4);
+        fault_code(ctrl.fault())
+    };
+    let refused = invalid_parameter(
+        &mut a,
+        &mut c,
+        "k[1]",
+        LINK_GAINS[1],
+        &x,
+        &yd,
+        5e-4,
+        &mut |v| {
+            let mut bad = fresh;
+            bad.gains[1] = v;
+            step_code(bad)
+        },
+    );
+    assert_eq!(refused, INVALID.len());
+    let refused = invalid_parameter(&mut a, &mut c, "tau[1]", tau[1], &x, &yd, 5e-4, &mut |v| {
+        let mut bad = fresh;
+        bad.filters[1].set_time_constant(v);
+        step_code(bad)
+    });
+    assert_eq!(refused, INVALID.len());
+    a.check("link, DSC, invalid parameters", F64_REL);
 }
 
 #[test]
@@ -609,6 +785,52 @@ fn link_command_filter_agrees() {
         5e-4,
     );
     a.check("link, command filter", F64_REL);
+    let mut a = Agreement::default();
+    let fresh = LinkCommandFilterBackstepping::new(
+        plant,
+        LINK_GAINS,
+        [
+            CommandFilter::new(w[0], z[0]).with_magnitude_limits(-3.0, 3.0),
+            CommandFilter::new(w[1], z[1]).with_rate_limit(400.0),
+        ],
+    );
+    let (x, yd) = link_points(&mut rng);
+    let step_code = |mut ctrl: LinkCommandFilterBackstepping| {
+        ctrl.step(&x, &yd, 5e-4);
+        fault_code(ctrl.fault())
+    };
+    for (path, good, j, zeta) in [
+        ("filter[0].omega_n", w[0], 0, false),
+        ("filter[1].zeta", z[1], 1, true),
+    ] {
+        let refused = invalid_parameter(&mut a, &mut c, path, good, &x, &yd, 5e-4, &mut |v| {
+            let mut bad = fresh;
+            let (wn, ze) = bad.filters[j].parameters();
+            if zeta {
+                bad.filters[j].set_parameters(wn, v);
+            } else {
+                bad.filters[j].set_parameters(v, ze);
+            }
+            step_code(bad)
+        });
+        assert_eq!(refused, INVALID.len(), "{path}");
+    }
+    let refused = invalid_parameter(
+        &mut a,
+        &mut c,
+        "k[0]",
+        LINK_GAINS[0],
+        &x,
+        &yd,
+        5e-4,
+        &mut |v| {
+            let mut bad = fresh;
+            bad.gains[0] = v;
+            step_code(bad)
+        },
+    );
+    assert_eq!(refused, INVALID.len());
+    a.check("link, command filter, invalid parameters", F64_REL);
 }
 
 /// The tour's voltage limits for the link (issue 9): ±`LIMIT_V` volts, slewing at most
@@ -1005,6 +1227,15 @@ fn terminal_surfaces_agree() {
         }
         a.value("lyapunov", c.lyapunov(&x, &yd), ctrl.lyapunov(&x, &yd));
     }
+    // An exponent outside 0 < γ < 1 (index 2).
+    let (x, yd) = ([0.3, -0.2], [0.1, 0.0, 0.0]);
+    let refused = invalid_parameter(&mut a, &mut c, "exponent", 0.6, &x, &yd, 0.0, &mut |v| {
+        let mut bad =
+            TsmSlidingMode::new(Tsm { a: 0.8 }, [2.0], Saturation::new(3.0, 0.05)).with_exponent(v);
+        bad.step(&x, &yd, 1e-3);
+        fault_code(bad.fault())
+    });
+    assert_eq!(refused, INVALID.len());
     a.check("terminal surface, saturation", F64_REL);
 
     let Some(mut c) = CPlant::build(
@@ -1087,6 +1318,31 @@ fn integral_surface_agrees() {
     let mut rng = Rng::new(47);
     let mut points = || servo_points(&mut rng);
     trajectory(&mut a, &mut c, &mut ctrl, &smc_rust!(T), &mut points, 5e-5);
+    // λ (index 2) and the reaching law's q (index 3; q = 0 is a valid law).
+    let (x, yd) = servo_points(&mut rng);
+    let fresh = T::new(plant, [50.0], ConstantProportional::new(1.0, 30.0)).with_lambda(20.0);
+    let refused = invalid_parameter(&mut a, &mut c, "lambda", 20.0, &x, &yd, 5e-5, &mut |v| {
+        let mut bad = fresh.with_lambda(v);
+        bad.step(&x, &yd, 5e-5);
+        fault_code(bad.fault())
+    });
+    assert_eq!(refused, INVALID.len());
+    let refused = invalid_parameter(
+        &mut a,
+        &mut c,
+        "reaching.q",
+        30.0,
+        &x,
+        &yd,
+        5e-5,
+        &mut |v| {
+            let mut bad = fresh;
+            bad.reaching.q = v;
+            bad.step(&x, &yd, 5e-5);
+            fault_code(bad.fault())
+        },
+    );
+    assert_eq!(refused, 3, "q < 0, NaN and ∞ are refused, q = ±0 is not");
     a.check("integral surface, constant + proportional", F64_REL);
 }
 
@@ -1419,6 +1675,14 @@ fn arm_agrees() {
                 a.code("non-finite input", kc, code2(ctrl.control_checked(&x, &yd)));
             }
         }
+        // An invalid gain k_4: InvalidGain { index: 4 } on both sides.
+        let (x, yd) = ([0.3; 4], [0.1; 6]);
+        let refused = invalid_parameter(&mut a, &mut c, "k[3]", gains[3], &x, &yd, 0.0, &mut |v| {
+            let mut bad = ctrl;
+            bad.gains[3] = v;
+            code2(bad.control_checked(&x, &yd))
+        });
+        assert_eq!(refused, INVALID.len());
     }
     assert!(
         a.faults > 50,
@@ -1978,6 +2242,22 @@ fn two_joint_arm_super_twisting_agrees() {
             &mut points,
             1e-3,
         );
+        // An invalid coefficient c[1] (index 2) or super-twisting gain of law 2 (index 2 + 2).
+        let (x, yd) = ([0.3, -0.4, 0.5, 0.2], [0.1; 6]);
+        for path in ["c[1]", "reaching[1].beta"] {
+            let good = if path == "c[1]" { 8.0 } else { laws[1].beta };
+            let refused = invalid_parameter(&mut a, &mut c, path, good, &x, &yd, 1e-3, &mut |v| {
+                let mut bad = T::new(plant, [5.0, 8.0], laws);
+                if path == "c[1]" {
+                    bad.c[1] = v;
+                } else {
+                    bad.reaching[1].beta = v;
+                }
+                bad.step(&x, &yd, 1e-3);
+                fault_code(bad.fault())
+            });
+            assert_eq!(refused, INVALID.len(), "{path}");
+        }
     }
     assert!(a.faults > 50, "singular states were met: {}", a.faults);
     a.check("two-joint arm, sliding mode, super-twisting", F64_REL);
@@ -2337,6 +2617,46 @@ fn link_adaptive_agrees() {
     non_finite(&mut a, &mut c, |x: &[f64; 3], yd: &[f64; 4]| {
         code(ctrl.control_checked(x, yd))
     });
+    // Invalid gains k_i and adaptation gains γ_j (n + j); θ̂ back at the start on both sides.
+    let fresh = LinkAdaptiveBackstepping::new(plant, LINK_GAINS, LINK_GAMMA);
+    c.set_theta_hat(&fresh.theta_hat);
+    let (x, yd) = link_points(&mut rng);
+    let refused = invalid_parameter(
+        &mut a,
+        &mut c,
+        "k[1]",
+        LINK_GAINS[1],
+        &x,
+        &yd,
+        1e-3,
+        &mut |v| {
+            let mut bad = fresh;
+            bad.gains[1] = v;
+            code(bad.control_checked(&x, &yd))
+        },
+    );
+    assert_eq!(refused, INVALID.len());
+    let refused = invalid_parameter(
+        &mut a,
+        &mut c,
+        "gamma[1]",
+        LINK_GAMMA[1],
+        &x,
+        &yd,
+        1e-3,
+        &mut |v| {
+            let mut bad = fresh;
+            bad.gamma[1] = v;
+            let mut stepped = bad;
+            stepped.step(&x, &yd, 1e-3);
+            assert_eq!(
+                fault_code(stepped.fault()),
+                code(bad.control_checked(&x, &yd))
+            );
+            code(bad.control_checked(&x, &yd))
+        },
+    );
+    assert_eq!(refused, INVALID.len());
     a.check("link, adaptive", F64_REL);
 }
 

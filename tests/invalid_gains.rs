@@ -146,7 +146,10 @@ fn dsc_step_refuses_invalid_gains_and_time_constants() {
             let mut d = c;
             d.gains[slot] = bad;
             assert_eq!(d.step(&XC, &YDC, 1e-3).to_bits(), good.to_bits());
-            assert_eq!(d.fault(), Some(ControlError::InvalidGain { index: slot + 1 }));
+            assert_eq!(
+                d.fault(),
+                Some(ControlError::InvalidGain { index: slot + 1 })
+            );
             // Nothing advanced.
             assert_eq!(d.filter_outputs(), outputs);
         }
@@ -168,7 +171,10 @@ fn dsc_step_refuses_invalid_gains_and_time_constants() {
 #[test]
 fn command_filter_step_refuses_invalid_gains_and_filter_parameters() {
     let plant = cf::Chain { a: 0.5, b: 2.0 };
-    let filters = [CommandFilter::new(80.0, 0.9), CommandFilter::new(120.0, 0.9)];
+    let filters = [
+        CommandFilter::new(80.0, 0.9),
+        CommandFilter::new(120.0, 0.9),
+    ];
     let mut c = cf::ChainBackstepping::new(plant, [5.0, 6.0, 7.0], filters);
     let good = c.step(&XC, &YDC, 1e-3);
     assert_eq!(c.fault(), None);
@@ -177,7 +183,10 @@ fn command_filter_step_refuses_invalid_gains_and_filter_parameters() {
             let mut d = c;
             d.gains[slot] = bad;
             assert_eq!(d.step(&XC, &YDC, 1e-3).to_bits(), good.to_bits());
-            assert_eq!(d.fault(), Some(ControlError::InvalidGain { index: slot + 1 }));
+            assert_eq!(
+                d.fault(),
+                Some(ControlError::InvalidGain { index: slot + 1 })
+            );
         }
         for j in 0..2 {
             let mut d = c;
@@ -185,14 +194,18 @@ fn command_filter_step_refuses_invalid_gains_and_filter_parameters() {
             assert_eq!(d.step(&XC, &YDC, 1e-3).to_bits(), good.to_bits());
             assert_eq!(
                 d.fault(),
-                Some(ControlError::InvalidGain { index: 3 + 2 * j + 1 })
+                Some(ControlError::InvalidGain {
+                    index: 3 + 2 * j + 1
+                })
             );
             let mut d = c;
             d.filters[j].set_parameters(100.0, bad);
             d.step(&XC, &YDC, 1e-3);
             assert_eq!(
                 d.fault(),
-                Some(ControlError::InvalidGain { index: 3 + 2 * j + 2 })
+                Some(ControlError::InvalidGain {
+                    index: 3 + 2 * j + 2
+                })
             );
         }
     }
@@ -230,7 +243,10 @@ fn block_backstepping_refuses_every_invalid_gain() {
                 Err(ControlError::InvalidGain { index: slot + 1 })
             );
             assert_eq!(d.step(&x, &yd, 1e-3), good);
-            assert_eq!(d.fault(), Some(ControlError::InvalidGain { index: slot + 1 }));
+            assert_eq!(
+                d.fault(),
+                Some(ControlError::InvalidGain { index: slot + 1 })
+            );
         }
     }
 }
@@ -274,7 +290,9 @@ fn adaptive_backstepping_refuses_invalid_gains_and_adaptation_gains() {
             assert_eq!(d.theta_hat, theta, "θ̂ is not advanced");
             let mut d = c;
             d.gamma[slot] = bad;
-            let e = Err(ControlError::InvalidGain { index: 2 + slot + 1 });
+            let e = Err(ControlError::InvalidGain {
+                index: 2 + slot + 1,
+            });
             assert_eq!(d.control_checked(&x, &yd), e);
             assert_eq!(d.step(&x, &yd, 1e-3), good);
             assert_eq!(d.fault(), e.err());

@@ -206,7 +206,10 @@ fn multi_input_controllers_check_every_output_and_reaching_law() {
         for slot in 0..2 {
             let mut d = c;
             d.c[slot] = bad;
-            assert_eq!(d.equivalent_control_checked(&x, &yd).err(), invalid(slot + 1));
+            assert_eq!(
+                d.equivalent_control_checked(&x, &yd).err(),
+                invalid(slot + 1)
+            );
             assert!(d.equivalent_control(&x, &yd).iter().all(|u| !u.is_nan()) || !bad.is_finite());
             assert_eq!(d.step(&x, &yd, 1e-3), good);
             assert_eq!(d.fault(), invalid(slot + 1));

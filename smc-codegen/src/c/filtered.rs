@@ -279,7 +279,9 @@ pub(crate) fn write(u: &mut Unit, m: &Model, f: &Filtered) {
             .lines()
             .map(|l| format!("    {l}\n"))
             .collect();
-        param_checks.push_str(&format!("    for (i = 0; i < {nf}; i++) {{\n{body}    }}\n"));
+        param_checks.push_str(&format!(
+            "    for (i = 0; i < {nf}; i++) {{\n{body}    }}\n"
+        ));
         "the gains k_1..k_n (index i) and each command filter's ωₙ and ζ (filter j = 1..n−1:\n\
          index n + 2j − 1 and n + 2j)"
     } else {

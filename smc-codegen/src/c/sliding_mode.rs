@@ -389,8 +389,7 @@ pub(crate) fn write(
         "    {pre}_eval_step(p, g, x, yd, out);\n    s = out[0];\n    ueq = {ueq};\n    b = out[2];\n"
     );
     let common = format!("{}, {}, {}", u.pg_decl(), u.x_decl(), u.yd_decl());
-    let gain_doc =
-        "Where the input gain b(x) vanishes it divides by zero (±∞ or NaN, as IEEE 754 does); \
+    let gain_doc = "Where the input gain b(x) vanishes it divides by zero (±∞ or NaN, as IEEE 754 does); \
          design parameters that are not finite and positive are used as given (no certificate).";
     write_invalid_gain(u, law, rl, &["g->reaching".to_string()]);
     let ge = format!("    const int ge = {pre}_invalid_gain(g);\n");
