@@ -247,6 +247,14 @@ fn main() {
         lin.du_dx, lin.u, lin_dsc.dq_dq, rates.1
     );
 
+    let mut c4 = Chain4SlidingMode::new(
+        Chain4 { b: 2.0 },
+        black_box([6.0, 11.0, 6.0]),
+        smc_runtime::reaching::Sign::new(3.0),
+    );
+    let u4 = step_chain4(&mut c4, &black_box([0.1; 4]), &black_box([0.0; 5]), 1e-3);
+    println!("chain of four: u = {u4}, fault {:?}", c4.fault());
+
     println!(
         "thrust {thrust} ({unchecked} unchecked, {thrust32} in f32), link voltage {v} ({checked:?} checked, \
          {v32} in f32), V = {lyap}, V̇ = {lyap_dot}"

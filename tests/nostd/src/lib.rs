@@ -659,3 +659,30 @@ pub fn step_adaptive32(
 ) -> f32 {
     c.step(x, yd, dt)
 }
+
+/// A chain of four integrators: relative degree 4, so the surface polynomial
+/// λ³ + c₂λ² + c₁λ + c₀ is tested by Routh–Hurwitz at every step (not only c_i > 0).
+#[smc_runtime::sliding_mode(
+    state(x1, x2, x3, x4),
+    input(u),
+    reaching = input_units,
+    der(x1) = x2,
+    der(x2) = x3,
+    der(x3) = x4,
+    der(x4) = b * u,
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct Chain4 {
+    pub b: f64,
+}
+
+/// One control period of the four-integrator chain (the Routh–Hurwitz gain test inside).
+#[cfg_attr(feature = "no-panic", no_panic::no_panic)]
+pub fn step_chain4(
+    c: &mut Chain4SlidingMode<smc_runtime::reaching::Sign<f64>>,
+    x: &[f64; 4],
+    yd: &[f64; 5],
+    dt: f64,
+) -> f64 {
+    c.step(x, yd, dt)
+}
