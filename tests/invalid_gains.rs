@@ -44,7 +44,7 @@ fn the_users_negative_gain_is_refused() {
     assert!(c.control(&X, &YD).is_finite());
     assert_eq!(
         ControlError::InvalidGain { index: 2 }.to_string(),
-        "design parameter 2 is not a finite positive number: no certificate"
+        "design parameter 2 is outside what the certificate assumes (finite and positive, or Hurwitz, or in range)"
     );
 }
 

@@ -44,7 +44,21 @@
 //! surface control) or `method = command_filter` (command-filtered backstepping), which take
 //! one [`filter::FirstOrderFilter`] or [`filter::CommandFilter`] per virtual control in `new`.
 //! The macro rejects plants that are not in strict-feedback form, with an error on the
-//! offending tokens, and checks `V̇ + Σ k_i z_i² ≡ 0` before emitting anything.
+//! offending tokens, and checks `V̇ + Σ k_i z_i² ≡ 0` before emitting anything. That identity
+//! proves stability only for gains k_i > 0, which are run-time values: `control_checked` and
+//! `step` refuse a gain (weight, adaptation gain, filter parameter) that is not finite and
+//! positive with [`ControlError::InvalidGain`] (its index says which), and `control` computes
+//! the formula regardless (no certificate when a gain is not positive):
+//!
+//! ```
+//! # use smc_runtime::{ControlError, backstepping};
+//! # #[backstepping(state(z, w), input(thrust), der(z) = w, der(w) = thrust / m - g)]
+//! # pub struct QuadAltitude { pub m: f64, pub g: f64 }
+//! let ctrl = QuadAltitudeBackstepping::new(QuadAltitude { m: 1.4, g: 9.81 }, [2.5, -3.0]);
+//! let (x, yd) = ([0.0, 0.0], [1.0, 0.0, 0.0]);
+//! assert_eq!(ctrl.control_checked(&x, &yd), Err(ControlError::InvalidGain { index: 2 }));
+//! assert!(ctrl.control(&x, &yd).is_finite());
+//! ```
 //!
 //! ## Several inputs: block strict-feedback form
 //!

@@ -196,7 +196,7 @@ impl core::fmt::Display for ControlError {
             ControlError::InvalidGain { index } => {
                 write!(
                     f,
-                    "design parameter {index} is not a finite positive number: no certificate"
+                    "design parameter {index} is outside what the certificate assumes (finite and positive, or Hurwitz, or in range)"
                 )
             }
         }
