@@ -19,18 +19,28 @@ use crate::{ControlError, Float};
 /// no allocation, never panics.
 #[inline]
 pub fn first_invalid_gain<F: Float>(params: &[F]) -> Option<usize> {
-    for (i, &p) in params.iter().enumerate() {
-        if !finite_positive(p) {
-            return Some(i);
-        }
+    // One branch on the good path; the search only when something is wrong.
+    let mut all = true;
+    for &p in params {
+        all &= p.is_finite_positive();
     }
-    None
+    if all {
+        None
+    } else {
+        first_invalid_gain_cold(params)
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn first_invalid_gain_cold<F: Float>(params: &[F]) -> Option<usize> {
+    params.iter().position(|&p| !p.is_finite_positive())
 }
 
 /// `true` for a finite number greater than zero (NaN, ±∞, 0 and negatives are not).
 #[inline]
 pub fn finite_positive<F: Float>(p: F) -> bool {
-    p > F::ZERO && p < F::INFINITY
+    p.is_finite_positive()
 }
 
 /// Outcome of the last step of a runtime block.
@@ -210,5 +220,35 @@ mod tests {
         assert!(!valid_step(-1.0f32));
         assert!(!valid_step(f64::NAN));
         assert!(!valid_step(f64::INFINITY));
+    }
+}
+
+#[cfg(test)]
+mod gain_tests {
+    use super::*;
+
+    #[test]
+    fn finite_positive_is_exactly_the_open_half_line() {
+        for v in [f64::MIN_POSITIVE, 5e-324, 1.0, f64::MAX] {
+            assert!(finite_positive(v), "{v}");
+            let w = v as f32;
+            assert_eq!(finite_positive(w), w > 0.0 && w.is_finite(), "{v}");
+        }
+        for v in [
+            0.0,
+            -0.0,
+            -1.0,
+            -5e-324,
+            f64::NAN,
+            -f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            assert!(!finite_positive(v), "{v}");
+            assert!(!finite_positive(v as f32), "{v}");
+        }
+        assert_eq!(first_invalid_gain(&[1.0, 2.0, 0.0, f64::NAN]), Some(2));
+        assert_eq!(first_invalid_gain(&[1.0f32, 2.0]), None);
+        assert_eq!(first_invalid_gain::<f64>(&[]), None);
     }
 }

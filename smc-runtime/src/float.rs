@@ -54,6 +54,13 @@ pub trait Float:
     fn is_finite(self) -> bool;
     /// `true` when NaN.
     fn is_nan(self) -> bool;
+    /// `true` for a finite number greater than zero (not NaN, ±∞, ±0 or negative): what the
+    /// generated controllers require of their gains. `f32`/`f64` test the bits with one
+    /// integer comparison (the positive finite non-zero values are the bit patterns
+    /// `1..=MAX.to_bits()`).
+    fn is_finite_positive(self) -> bool {
+        self > Self::ZERO && self < Self::INFINITY
+    }
     /// |x|
     fn abs(self) -> Self;
     /// sign(x) ∈ {−1, 0, 1}, with sign(0) = 0 (the set-valued sign's selection used in
@@ -151,6 +158,10 @@ macro_rules! impl_float {
             #[inline]
             fn is_finite(self) -> bool {
                 <$t>::is_finite(self)
+            }
+            #[inline]
+            fn is_finite_positive(self) -> bool {
+                self.to_bits().wrapping_sub(1) < <$t>::MAX.to_bits()
             }
             #[inline]
             fn is_nan(self) -> bool {

@@ -216,13 +216,21 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
         }
     };
     let bad = local("bad");
+    let gains_test = super::gain_test(
+        &quote!(self.gains),
+        n,
+        &bad,
+        &quote!(return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });),
+    );
+    let gamma_test = super::gain_test(
+        &quote!(self.gamma),
+        m.unknowns.len(),
+        &bad,
+        &quote!(return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #nn + #bad + 1 });),
+    );
     let check_inputs = quote! {
-        if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gains) {
-            return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });
-        }
-        if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gamma) {
-            return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #nn + #bad + 1 });
-        }
+        #gains_test
+        #gamma_test
         let mut #finite = true;
         for #v in #x.iter().chain(#yd.iter()) {
             #finite &= #v.is_finite();

@@ -198,6 +198,12 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
     let x_ty = quote!(&[#f; #nn]);
     let (finite, v, u_out) = (local("finite"), local("v"), local("u_out"));
     let bad = local("bad");
+    let gain_test = super::gain_test(
+        &quote!(self.gains),
+        n,
+        &bad,
+        &quote!(return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });),
+    );
     let yd_ty = quote!(&[#f; #n1]);
 
     let impls = super::trait_impls(&quote!(), &quote!(#ctrl), n, n + 1, m.float, &f);
@@ -250,8 +256,9 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
             /// takes any values; [`Self::control`] computes the formula with them (no
             /// certificate when a gain is not positive), while [`Self::control_checked`] and
             /// [`Self::step`] refuse them with
-            /// [`ControlError::InvalidGain { index }`](::smc_runtime::ControlError): index i
-            /// (1-based) is `gains[i − 1]` = k_i, and n + i is the weight c_i.
+            /// [`ControlError::InvalidGain { index }`](::smc_runtime::ControlError), index i
+            /// (1-based) for `gains[i − 1]` = k_i. (The weights c_i, design parameters n + i,
+            /// need the same, but [`Self::with_weights`] refuses others, so they always hold.)
             #[must_use]
             #[inline]
             pub const fn new(plant: #plant, gains: [#f; #nn]) -> Self {
@@ -305,20 +312,14 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
                 #c_out
             }
 
-            /// [`Self::control`], or why it cannot be computed: a gain k_i or weight c_i that
-            /// is not finite and positive
-            /// ([`ControlError::InvalidGain`](::smc_runtime::ControlError), index i or n + i;
-            /// checked first), non-finite `x` or `yd` (`NonFiniteInput`), an input gain
+            /// [`Self::control`], or why it cannot be computed: a gain k_i that is not finite
+            /// and positive ([`ControlError::InvalidGain`](::smc_runtime::ControlError) with
+            /// index i; checked first), non-finite `x` or `yd` (`NonFiniteInput`), an input gain
             /// with |g_i(x)| ≤ [`min_gain`](Self::min_gain) (`SingularGain { index: i }`), or
             /// a result that overflowed (`NonFiniteOutput`).
             #[inline]
             pub fn control_checked(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<#f, ::smc_runtime::ControlError> {
-                if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gains) {
-                    return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });
-                }
-                if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.weights) {
-                    return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #nn + #bad + 1 });
-                }
+                #gain_test
                 let mut #finite = true;
                 for #v in #x.iter().chain(#yd.iter()) {
                     #finite &= #v.is_finite();

@@ -193,6 +193,12 @@ pub fn expand(m: &mut Model, p: &BlockStrictFeedback, law: &BlockLaw) -> TokenSt
     let u_ty = quote!([#f; #nml]);
     let (finite, q, uo) = (local("finite"), local("q"), local("u_out"));
     let bad = local("bad");
+    let gain_test = super::gain_test(
+        &quote!(self.gains),
+        n,
+        &bad,
+        &quote!(return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });),
+    );
     let zero = fl.literal(0.0);
     let impls = super::trait_impls_by_ref(&quote!(), &quote!(#ctrl), n, nyd, m.float, &u_ty);
     let outputs: Vec<usize> = (0..mm).map(|j| j * (nb + 1)).collect();
@@ -267,9 +273,7 @@ pub fn expand(m: &mut Model, p: &BlockStrictFeedback, law: &BlockLaw) -> TokenSt
             /// state (`SingularGain { index: i }`, i the block), or overflow (`NonFiniteOutput`).
             #[inline]
             pub fn control_checked(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<#u_ty, ::smc_runtime::ControlError> {
-                if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gains) {
-                    return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });
-                }
+                #gain_test
                 let mut #finite = true;
                 for #q in #x.iter().chain(#yd.iter()) {
                     #finite &= #q.is_finite();

@@ -165,14 +165,18 @@ pub fn expand(m: &mut Model, f: &Filtered) -> TokenStream {
         }
     };
     let gains_bad = invalid(quote!(#bad + 1));
+    // Unrolled, one branch on the good path; the loop finds which parameter only off it.
+    let fidx: Vec<Literal> = (0..n - 1).map(Literal::usize_unsuffixed).collect();
     let filter_check = match f.method {
         Method::Dsc => {
             let tau_bad = invalid(quote!(#nn + #iv + 1));
             quote! {
-                for #iv in 0..#nm1 {
-                    let #tau = self.filters[#iv].time_constant();
-                    if !(#tau > #zero && #tau < <#ft>::INFINITY) {
-                        #tau_bad
+                if !(#(::smc_runtime::Float::is_finite_positive(self.filters[#fidx].time_constant()))&*) {
+                    for #iv in 0..#nm1 {
+                        let #tau = self.filters[#iv].time_constant();
+                        if !::smc_runtime::Float::is_finite_positive(#tau) {
+                            #tau_bad
+                        }
                     }
                 }
             }
@@ -181,22 +185,24 @@ pub fn expand(m: &mut Model, f: &Filtered) -> TokenStream {
             let wn_bad = invalid(quote!(#nn + 2 * #iv + 1));
             let ze_bad = invalid(quote!(#nn + 2 * #iv + 2));
             quote! {
-                for #iv in 0..#nm1 {
-                    let (#wn, #ze) = self.filters[#iv].parameters();
-                    if !(#wn > #zero && #wn < <#ft>::INFINITY) {
-                        #wn_bad
-                    }
-                    if !(#ze > #zero && #ze < <#ft>::INFINITY) {
-                        #ze_bad
+                if !(#(::smc_runtime::Float::is_finite_positive(self.filters[#fidx].parameters().0)
+                    & ::smc_runtime::Float::is_finite_positive(self.filters[#fidx].parameters().1))&*) {
+                    for #iv in 0..#nm1 {
+                        let (#wn, #ze) = self.filters[#iv].parameters();
+                        if !::smc_runtime::Float::is_finite_positive(#wn) {
+                            #wn_bad
+                        }
+                        if !::smc_runtime::Float::is_finite_positive(#ze) {
+                            #ze_bad
+                        }
                     }
                 }
             }
         }
     };
+    let gains_test = super::gain_test(&quote!(self.gains), n, &bad, &gains_bad);
     let check_params = quote! {
-        if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.gains) {
-            #gains_bad
-        }
+        #gains_test
         #filter_check
     };
     let (r_s, r_o) = (&run.stmts, &run.outputs);

@@ -320,3 +320,28 @@ pub fn allow_lints() -> TokenStream {
         clippy::nursery
     )])
 }
+
+/// The run-time test of the `len` design parameters of the array `array` (an expression such
+/// as `self.gains`): unrolled, one integer comparison per entry and one branch on the good
+/// path (`Float::is_finite_positive`); where one fails, `on_bad` runs with `bad` bound to the
+/// 0-based position of the first (found by `smc_runtime::first_invalid_gain`, off that path).
+pub fn gain_test(
+    array: &TokenStream,
+    len: usize,
+    bad: &syn::Ident,
+    on_bad: &TokenStream,
+) -> TokenStream {
+    if len == 0 {
+        return TokenStream::new();
+    }
+    let idx: Vec<proc_macro2::Literal> = (0..len)
+        .map(proc_macro2::Literal::usize_unsuffixed)
+        .collect();
+    quote! {
+        if !(#(::smc_runtime::Float::is_finite_positive(#array[#idx]))&*) {
+            if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&#array) {
+                #on_bad
+            }
+        }
+    }
+}

@@ -537,7 +537,7 @@ pub fn expand(m: &mut Model, law: &SmcLaw, reaching: Reaching) -> TokenStream {
         quote!([#zero; #mml])
     };
     let (zd_method, zd_impl) = zero_dynamics_items(m, law, &b, &ctrl, &x_ty, &yd_ty, nyd);
-    let (gain_methods, gain_doc) = gain_checks(law, mm, &f);
+    let (gain_methods, gain_doc) = gain_checks(law, mm);
     let ops = Literal::usize_unsuffixed(step_ops(g, law, &b, m));
     let _ = &dt;
 
@@ -725,7 +725,7 @@ fn zero_dynamics_items(
 /// The private `__smc_invalid_surface` / `__smc_invalid_gain` methods (the design-parameter
 /// tests of the checked calls and `step`, numbered as `ControlError::InvalidGain` documents)
 /// and the paragraph of `new`'s documentation that says what they refuse.
-fn gain_checks(law: &SmcLaw, mm: usize, f: &TokenStream) -> (TokenStream, String) {
+fn gain_checks(law: &SmcLaw, mm: usize) -> (TokenStream, String) {
     let nc: usize = law.c.iter().map(Vec::len).sum();
     let bad = local("bad");
     let mut hurwitz = TokenStream::new();
@@ -748,6 +748,12 @@ fn gain_checks(law: &SmcLaw, mm: usize, f: &TokenStream) -> (TokenStream, String
         off += cs.len();
     }
     let ncl = Literal::usize_unsuffixed(nc);
+    let c_test = super::gain_test(
+        &quote!(self.c),
+        nc,
+        &bad,
+        &quote!(return ::core::option::Option::Some(#bad + 1);),
+    );
     let (param, param_doc) = match law.surface {
         Surface::Linear => (quote!(), String::new()),
         Surface::Terminal => (
@@ -768,7 +774,7 @@ fn gain_checks(law: &SmcLaw, mm: usize, f: &TokenStream) -> (TokenStream, String
         ),
         Surface::Integral => (
             quote! {
-                if !(self.lambda > 0.0 && self.lambda < <#f>::INFINITY) {
+                if !::smc_runtime::Float::is_finite_positive(self.lambda) {
                     return ::core::option::Option::Some(#ncl + 1);
                 }
             },
@@ -818,9 +824,7 @@ fn gain_checks(law: &SmcLaw, mm: usize, f: &TokenStream) -> (TokenStream, String
         /// The first surface parameter the certificate cannot use (1-based, see `new`).
         #[inline]
         fn __smc_invalid_surface(&self) -> ::core::option::Option<usize> {
-            if let ::core::option::Option::Some(#bad) = ::smc_runtime::first_invalid_gain(&self.c) {
-                return ::core::option::Option::Some(#bad + 1);
-            }
+            #c_test
             #hurwitz
             #param
             ::core::option::Option::None
