@@ -1163,6 +1163,85 @@ pub struct Ntsm {
     pub a: f64,
 }
 
+/// Relative degree 4: the surface polynomial λ³ + c₂λ² + c₁λ + c₀ must be Hurwitz, which both
+/// sides test by Routh–Hurwitz (the C export's port of `smc_runtime::surface::is_hurwitz`).
+#[sliding_mode(
+    reaching = input_units,
+    state(x1, x2, x3, x4),
+    input(u),
+    der(x1) = x2,
+    der(x2) = x3,
+    der(x3) = x4,
+    der(x4) = b * u - a * x1.sin(),
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct Chain4 {
+    pub a: f64,
+    pub b: f64,
+}
+
+const CHAIN4: &str = "
+sliding_mode Chain4(
+    reaching = input_units,
+    params(a, b),
+    state(x1, x2, x3, x4),
+    input(u),
+    der(x1) = x2,
+    der(x2) = x3,
+    der(x3) = x4,
+    der(x4) = b * u - a * x1.sin(),
+    reaching_law = sign,
+)";
+
+#[test]
+fn hurwitz_surfaces_agree() {
+    let Some(mut c) = CPlant::build("chain4", CHAIN4) else {
+        return;
+    };
+    type T = Chain4SlidingMode<Sign<f64>>;
+    same_plant(&c, T::DERIVATION, T::OPS);
+    let plant = Chain4 { a: 0.5, b: 2.0 };
+    c.params(&[plant.a, plant.b]);
+    c.gain("reaching.k", 3.0);
+    let mut a = Agreement::default();
+    let mut rng = Rng::new(71);
+    let (x, yd) = ([0.1, -0.2, 0.05, 0.3], [0.0; 5]);
+    let mut set = |c: &mut CPlant, cs: [f64; 3]| {
+        for (i, v) in cs.iter().enumerate() {
+            c.gain(&format!("c[{i}]"), *v);
+        }
+    };
+    // λ³ + c₂λ² + c₁λ + c₀ with c_i > 0 is Hurwitz iff c₂c₁ > c₀: the boundary, both sides of
+    // it, and random positive coefficients (about half of them not Hurwitz).
+    let mut cases = vec![
+        [6.0, 11.0, 6.0],
+        [1.0, 1.0, 1.0],
+        [2.0, 1.0, 1.0],
+        [0.999, 1.0, 1.0],
+        [-1.0, 11.0, 6.0],
+    ];
+    for _ in 0..POINTS / 4 {
+        cases.push(uniform(&mut rng, [0.01; 3], [20.0; 3]));
+    }
+    let mut refused = 0;
+    for cs in cases {
+        set(&mut c, cs);
+        let mut ctrl = T::new(plant, cs, Sign::new(3.0));
+        let u = ctrl.step(&x, &yd, 1e-3);
+        let r = fault_code(ctrl.fault());
+        let hurwitz = smc_runtime::surface::is_hurwitz(&cs);
+        assert_eq!(r == 0, cs.iter().all(|v| *v > 0.0) && hurwitz, "{cs:?}");
+        refused += usize::from(r != 0);
+        let (k, uc) = c.control_checked(&x, &yd, 0.0);
+        a.code(&format!("c = {cs:?}"), k, r);
+        if r == 0 {
+            a.value("control_checked", uc, u);
+        }
+    }
+    assert!(refused > 20, "non-Hurwitz surfaces were met: {refused}");
+    a.check("chain of four, Hurwitz surfaces", F64_REL);
+}
+
 const TERMINAL: &str = "
 sliding_mode NAME(
     reaching = input_units,
