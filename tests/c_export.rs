@@ -1206,7 +1206,7 @@ fn hurwitz_surfaces_agree() {
     let mut a = Agreement::default();
     let mut rng = Rng::new(71);
     let (x, yd) = ([0.1, -0.2, 0.05, 0.3], [0.0; 5]);
-    let mut set = |c: &mut CPlant, cs: [f64; 3]| {
+    let set = |c: &mut CPlant, cs: [f64; 3]| {
         for (i, v) in cs.iter().enumerate() {
             c.gain(&format!("c[{i}]"), *v);
         }
