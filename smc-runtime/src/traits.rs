@@ -170,7 +170,8 @@ pub enum ControlError {
     /// `new` takes them: `1..=n` are the entries of the `gains` array as passed to `new`
     /// (index i is k_i, or the surface coefficient `c[i−1]` of a sliding-mode controller),
     /// and the further parameters continue after them, as each controller's `new` documents:
-    /// the weights c_1..c_n of `with_weights` (backstepping, `n+1..=2n`), the adaptation
+    /// the weights c_1..c_n of `with_weights` (backstepping, `n+1..=2n`; `with_weights` refuses
+    /// bad ones, so only the C export, whose weights are plain members, reports them), the adaptation
     /// gains γ_1..γ_p (`n+1..=n+p`), the filters (DSC: τ of filter j is `n+j`; command filter:
     /// ω_n of filter j is `n+2j−1` and ζ is `n+2j`); sliding mode: `1..=K` the entries of `c`
     /// (a surface whose coefficients are positive but whose polynomial is not Hurwitz reports
