@@ -71,6 +71,15 @@ pub trait ReachingLaw<F: Float> {
     }
     /// Forget internal states (integrators, adaptive gains, previous samples).
     fn reset(&mut self);
+    /// The 1-based position, in the order of the law's `new` arguments, of the first gain
+    /// that the law's reaching condition needs finite and positive and that is not (the
+    /// generated sliding-mode controllers refuse such a law with
+    /// [`ControlError::InvalidGain`]). Every stateless law and the (super-)twisting laws of
+    /// [`crate::reaching`] override it; the default (and the adaptive law, whose gain adapts)
+    /// is `None`.
+    fn invalid_gain(&self) -> Option<usize> {
+        None
+    }
     /// `(v(s), dv/ds)` where the law is a differentiable function of the current `s` alone
     /// (no internal state), for linearising a loop around it: the boundary layer
     /// [`Saturation`](crate::reaching::Saturation) (slope `−k/ε` inside `|s| < ε`, 0
@@ -153,6 +162,25 @@ pub enum ControlError {
     /// `dt` was not a finite positive number: the control of the sample was returned but no
     /// internal state (filter, integrator, reaching law) advanced.
     InvalidStep,
+    /// A design parameter that the controller's certificate needs positive and finite is not
+    /// (zero, negative, NaN or ±∞): with it the formula can still be evaluated (the unchecked
+    /// `control` does) but it proves nothing, so the checked calls refuse it.
+    ///
+    /// `index` is 1-based and numbers the design parameters in the order the controller's
+    /// `new` takes them: `1..=n` are the entries of the `gains` array as passed to `new`
+    /// (index i is k_i, or the surface coefficient `c[i−1]` of a sliding-mode controller),
+    /// and the further parameters continue after them, as each controller's `new` documents:
+    /// the weights c_1..c_n of `with_weights` (backstepping, `n+1..=2n`; `with_weights` refuses
+    /// bad ones, so only the C export, whose weights are plain members, reports them), the adaptation
+    /// gains γ_1..γ_p (`n+1..=n+p`), the filters (DSC: τ of filter j is `n+j`; command filter:
+    /// ω_n of filter j is `n+2j−1` and ζ is `n+2j`); sliding mode: `1..=K` the entries of `c`
+    /// (a surface whose coefficients are positive but whose polynomial is not Hurwitz reports
+    /// the position of its c_0), then the surface's exponent γ or λ if it has one, then one
+    /// index per reaching law (which of its gains: `ReachingLaw::invalid_gain`).
+    InvalidGain {
+        /// Which design parameter (1-based; see above).
+        index: usize,
+    },
 }
 
 impl core::fmt::Display for ControlError {
@@ -165,6 +193,12 @@ impl core::fmt::Display for ControlError {
             ControlError::NonFiniteOutput => write!(f, "the control overflowed"),
             ControlError::InvalidStep => {
                 write!(f, "the sample time is not a finite positive number")
+            }
+            ControlError::InvalidGain { index } => {
+                write!(
+                    f,
+                    "design parameter {index} is outside what the certificate assumes (finite and positive, or Hurwitz, or in range)"
+                )
             }
         }
     }
