@@ -4,11 +4,14 @@
 //! Each DAG node is computed once (hash-consing already merged equal subexpressions). The
 //! lowering then
 //! - writes integer powers as multiplication chains by squaring, shared between products,
+//! - computes a product from the largest product already computed among its factors
+//!   (`γ·x⁴ = (γ·x²)·x²`, `a·b·c·d = a·(b·c·d)`), seeing through nested products,
 //! - computes `sin a` and `cos a` with one `sincos` call when both are needed,
 //! - computes `1/b` once when `b` divides in several places,
 //! - factors a common coefficient out of the terms of a sum that share it,
-//! - and carries signs lazily, so `x − (a + b)` costs what it reads and negations are only
-//!   materialised where a value leaves the arithmetic (a call, an output).
+//! - carries signs lazily, so `x − (a + b)` costs what it reads and negations are only
+//!   materialised where a value leaves the arithmetic (a call, an output),
+//! - and drops what no output reads.
 //!
 //! [`Program::ops`] counts exactly the operations the emitted Rust performs: `+ − × ÷`, unary
 //! negations, and each call (`sincos` counts once).
@@ -160,7 +163,19 @@ struct Lowering<'g> {
     shared_recip: FxHashMap<Id, ()>,
     /// Arguments of which both sin and cos are needed.
     paired: FxHashMap<Id, ()>,
+    /// Products already computed, by their factors (sorted, with exponents).
+    monos: FxHashMap<Mono, Operand>,
+    /// The factors of the register holding each product.
+    mono_of: FxHashMap<Operand, Mono>,
+    /// The products already computed that have a given factor, newest last.
+    with_factor: FxHashMap<Operand, Vec<Mono>>,
 }
+
+/// A product `Π bᵏ` of operands with positive integer exponents, sorted by operand.
+type Mono = Vec<(Operand, u64)>;
+
+/// How many products containing one factor are tried as a part of a new product.
+const SUB_PRODUCT_CANDIDATES: usize = 64;
 
 impl Program {
     /// Lowers the DAG of `roots` to a program.
@@ -201,6 +216,9 @@ impl Program {
                 .filter(|s| s.1 == 3)
                 .map(|s| (s.0, ()))
                 .collect(),
+            monos: FxHashMap::default(),
+            mono_of: FxHashMap::default(),
+            with_factor: FxHashMap::default(),
         };
         for &id in &order {
             let v = l.lower(id);
@@ -208,7 +226,71 @@ impl Program {
         }
         let outputs = roots.iter().map(|r| l.materialize(*r)).collect();
         l.p.outputs = outputs;
-        l.p
+        l.p.without_dead_code()
+    }
+
+    /// Drops the instructions no output depends on (a product lowered as a node of the DAG
+    /// and then multiplied into a larger product factor by factor), renumbering registers.
+    fn without_dead_code(self) -> Program {
+        let n = self.instrs.len();
+        let mut live = vec![false; n];
+        for o in &self.outputs {
+            if let Operand::Reg(r) = o {
+                live[*r as usize] = true;
+            }
+        }
+        for i in (0..n).rev() {
+            if matches!(self.instrs[i], Instr::CosOfPrevious) && live[i] {
+                live[i - 1] = true;
+            }
+            if !live[i] {
+                continue;
+            }
+            for o in self.instrs[i].operands() {
+                if let Operand::Reg(r) = o {
+                    live[r as usize] = true;
+                }
+            }
+        }
+        // The cosine half stays with its sine (it costs nothing).
+        for i in 1..n {
+            if matches!(self.instrs[i], Instr::CosOfPrevious) && live[i - 1] {
+                live[i] = true;
+            }
+        }
+        if live.iter().all(|&l| l) {
+            return self;
+        }
+        let mut index = vec![u32::MAX; n];
+        let mut next = 0u32;
+        for i in 0..n {
+            if live[i] {
+                index[i] = next;
+                next += 1;
+            }
+        }
+        let map = |o: Operand| match o {
+            Operand::Reg(r) => Operand::Reg(index[r as usize]),
+            other => other,
+        };
+        let instrs = self
+            .instrs
+            .into_iter()
+            .zip(&live)
+            .filter(|(_, l)| **l)
+            .map(|(ins, _)| match ins {
+                Instr::Add(a, b) => Instr::Add(map(a), map(b)),
+                Instr::Sub(a, b) => Instr::Sub(map(a), map(b)),
+                Instr::Mul(a, b) => Instr::Mul(map(a), map(b)),
+                Instr::Div(a, b) => Instr::Div(map(a), map(b)),
+                Instr::Neg(a) => Instr::Neg(map(a)),
+                Instr::Call(c, args) => Instr::Call(c, args.into_iter().map(map).collect()),
+                Instr::SinCos(a) => Instr::SinCos(map(a)),
+                Instr::CosOfPrevious => Instr::CosOfPrevious,
+            })
+            .collect();
+        let outputs = self.outputs.into_iter().map(map).collect();
+        Program { instrs, outputs }
     }
 
     /// Operations performed (`+ − × ÷`, negations, calls).
@@ -270,6 +352,22 @@ fn operand_key(o: &Operand) -> (u8, u64) {
         Operand::Sym(s) => (1, s.index() as u64),
         Operand::Reg(r) => (2, *r as u64),
     }
+}
+
+/// Whether every factor of `p` is in `m` with at least its exponent.
+fn divides(p: &Mono, m: &Mono) -> bool {
+    p.iter()
+        .all(|&(o, k)| m.iter().any(|&(q, j)| q == o && j >= k))
+}
+
+/// `m / p` (`p` divides `m`).
+fn without(m: &Mono, p: &Mono) -> Mono {
+    m.iter()
+        .filter_map(|&(o, k)| {
+            let j = p.iter().find(|f| f.0 == o).map_or(0, |f| f.1);
+            (k > j).then_some((o, k - j))
+        })
+        .collect()
 }
 
 impl Lowering<'_> {
@@ -335,7 +433,67 @@ impl Lowering<'_> {
             self.binary(Instr::Mul(h, base))
         };
         self.powers.insert((base, k), o);
+        self.register(&vec![(base, k)], o);
         o
+    }
+
+    /// `Π bᵏ`, reusing the largest product already computed whose factors are among these
+    /// (`a·b·c·d` after `a·b·c` costs one multiplication, `γ·x⁴` after `γ·x³` too).
+    fn mono(&mut self, m: &Mono) -> Operand {
+        if m.len() == 1 {
+            return self.power(m[0].0, m[0].1);
+        }
+        if let Some(&o) = self.monos.get(m) {
+            return o;
+        }
+        let o = match self.largest_part(m) {
+            Some(part) => {
+                let rest = without(m, &part);
+                let a = self.monos[&part];
+                let b = self.mono(&rest);
+                self.binary(Instr::Mul(a, b))
+            }
+            None => {
+                let (last, init) = m.split_last().expect("two factors or more");
+                let a = self.mono(&init.to_vec());
+                let b = self.power(last.0, last.1);
+                self.binary(Instr::Mul(a, b))
+            }
+        };
+        self.register(m, o);
+        o
+    }
+
+    fn register(&mut self, m: &Mono, o: Operand) {
+        self.monos.insert(m.clone(), o);
+        if matches!(o, Operand::Reg(_)) {
+            self.mono_of.entry(o).or_insert_with(|| m.clone());
+        }
+        for &(f, _) in m {
+            self.with_factor.entry(f).or_default().push(m.clone());
+        }
+    }
+
+    /// The computed product of highest degree that divides `m` (and is not `m`).
+    fn largest_part(&self, m: &Mono) -> Option<Mono> {
+        let degree = |p: &Mono| p.iter().map(|f| f.1).sum::<u64>();
+        let total = degree(m);
+        let mut best: Option<(u64, &Mono)> = None;
+        for &(f, _) in m {
+            let Some(list) = self.with_factor.get(&f) else {
+                continue;
+            };
+            for p in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
+                let d = degree(p);
+                if d < 2 || d >= total || best.is_some_and(|b| b.0 >= d) {
+                    continue;
+                }
+                if divides(p, m) {
+                    best = Some((d, p));
+                }
+            }
+        }
+        best.map(|b| b.1.clone())
     }
 
     fn product(&mut self, ops: &[Operand]) -> Option<Operand> {
@@ -425,14 +583,42 @@ impl Lowering<'_> {
                 }
             }
             Node::Mul(fs) => {
-                let mut num: Vec<Operand> = Vec::new();
+                let mut num: Mono = Vec::new();
                 let mut den: Vec<Operand> = Vec::new();
                 let mut neg = false;
                 for &(b, e) in fs.iter() {
+                    let bv = self.value[&b];
+                    if e.is_integer() && e.numer() > 0 {
+                        // Positive integer powers join the numerator's monomial, products
+                        // that are already registers with their own factors.
+                        let k = e.numer().unsigned_abs();
+                        if bv.neg && k % 2 == 1 {
+                            neg = !neg;
+                        }
+                        match self.mono_of.get(&bv.op) {
+                            Some(m) => num.extend(m.iter().map(|&(o, j)| (o, j * k))),
+                            None => num.push((bv.op, k)),
+                        }
+                        continue;
+                    }
                     let (op, is_den) = self.factor(b, e, &mut neg);
-                    if is_den { den.push(op) } else { num.push(op) }
+                    if is_den {
+                        den.push(op)
+                    } else {
+                        num.push((op, 1))
+                    }
                 }
-                let n = self.product(&num);
+                let n = (!num.is_empty()).then(|| {
+                    num.sort_by_key(|f| operand_key(&f.0));
+                    let mut merged: Mono = Vec::with_capacity(num.len());
+                    for (o, k) in num {
+                        match merged.last_mut() {
+                            Some(last) if last.0 == o => last.1 += k,
+                            _ => merged.push((o, k)),
+                        }
+                    }
+                    self.mono(&merged)
+                });
                 let d = self.product(&den);
                 let op = match (n, d) {
                     (Some(n), None) => n,
@@ -573,6 +759,41 @@ mod tests {
         // x² (1), x⁴ = x²·x² (1), ·y (1), + (1)
         let p = Program::build(&g, &[e]);
         assert_eq!(p.ops(), 4);
+    }
+
+    #[test]
+    fn products_reuse_the_largest_product_computed() {
+        let mut g = Graph::new();
+        let [a, b, c, d] = ["a", "b", "c", "d"].map(|n| g.symbol(n));
+        let bcd = g.product(&[b, c, d]);
+        let abcd = g.product(&[a, b, c, d]);
+        // b·c (1), ·d (1), a·(b·c·d) (1)
+        let p = Program::build(&g, &[bcd, abcd]);
+        assert_eq!(p.ops(), 3);
+        // γ·x² and then γ·x⁴ = (γ·x²)·x²: x² (1), γ·x² (1), ·x² (1)
+        let x = g.symbol("x");
+        let x2 = g.powi(x, 2);
+        let gx2 = g.mul(a, x2);
+        let x4 = g.powi(x, 4);
+        let gx4 = g.mul(a, x4);
+        let p = Program::build(&g, &[gx2, gx4]);
+        assert_eq!(p.ops(), 3);
+        let v = p.eval(&|s| if g.sym_name(s) == "x" { 1.5 } else { 2.0 });
+        assert_eq!(v, vec![2.0 * 1.5 * 1.5, 2.0 * 1.5f64.powi(4)]);
+    }
+
+    #[test]
+    fn products_flattened_into_larger_ones_leave_no_dead_code() {
+        let mut g = Graph::new();
+        let [a, b, c] = ["a", "b", "c"].map(|n| g.symbol(n));
+        let ab = g.mul(a, b);
+        let abc = g.mul(ab, c);
+        let ac = g.mul(a, c);
+        // (a·c)·b, with a·b lowered as a node of the DAG but not used
+        let e = g.add(abc, ac);
+        let p = Program::build(&g, &[e]);
+        assert_eq!(p.ops(), p.instrs.len());
+        assert!(p.uses().iter().all(|&u| u > 0));
     }
 
     #[test]
