@@ -61,15 +61,18 @@ impl Graph {
                     }
                 }
                 Node::Mul(fs) => {
-                    // ∂(Π bᵉ)/∂b_i = e_i b_i^(e_i − 1) Π_{j≠i} b_jᵉʲ
+                    // ∂(Π bᵉ)/∂b_i = e_i b_i^(e_i − 1) Π_{j≠i} b_jᵉʲ, times the adjoint as a
+                    // factor of its own: the cofactor is a function of the forward values
+                    // alone, which products of other adjoints (and the next level's sweep of
+                    // a nested derivation) share.
                     for (i, &(b, ex)) in fs.iter().enumerate() {
                         if !active.contains_key(&b) {
                             continue;
                         }
                         let mut factors: Vec<(Id, Rat)> = fs.to_vec();
                         factors[i].1 = ex.checked_add(Rat::MINUS_ONE).unwrap_or(ex);
-                        factors.push((bar, Rat::ONE));
-                        let t = self.mul_factors(&factors);
+                        let cofactor = self.mul_factors(&factors);
+                        let t = self.mul(bar, cofactor);
                         contributions.entry(b).or_default().push((t, Num::Rat(ex)));
                     }
                 }

@@ -8,7 +8,10 @@
 //!   (`γ·x⁴ = (γ·x²)·x²`, `a·b·c·d = a·(b·c·d)`), seeing through nested products,
 //! - computes `sin a` and `cos a` with one `sincos` call when both are needed,
 //! - computes `1/b` once when `b` divides in several places,
-//! - factors a common coefficient out of the terms of a sum that share it,
+//! - factors a common coefficient out of the terms of a sum that share it, and multiplies a
+//!   coefficient into a product like any factor (`2·x·y = (2·x)·y` when `2·x` is computed),
+//! - computes a sum from the largest sum already computed among its terms, or its negation
+//!   (`a + b + c + d + e = (a + b + c + d) + e`),
 //! - carries signs lazily, so `x − (a + b)` costs what it reads and negations are only
 //!   materialised where a value leaves the arithmetic (a call, an output),
 //! - and drops what no output reads.
@@ -169,7 +172,14 @@ struct Lowering<'g> {
     mono_of: FxHashMap<Operand, Mono>,
     /// The products already computed that have a given factor, newest last.
     with_factor: FxHashMap<Operand, Vec<Mono>>,
+    /// Sums already computed, by their signed terms (sorted), and the value holding each.
+    sums: FxHashMap<Terms, Signed>,
+    /// The sums already computed that have a given term, newest last.
+    with_term: FxHashMap<Operand, Vec<Terms>>,
 }
+
+/// A sum `Σ ±t` of operands: (operand, subtracted), sorted.
+type Terms = Vec<(Operand, bool)>;
 
 /// A product `Π bᵏ` of operands with positive integer exponents, sorted by operand.
 type Mono = Vec<(Operand, u64)>;
@@ -219,6 +229,8 @@ impl Program {
             monos: FxHashMap::default(),
             mono_of: FxHashMap::default(),
             with_factor: FxHashMap::default(),
+            sums: FxHashMap::default(),
+            with_term: FxHashMap::default(),
         };
         for &id in &order {
             let v = l.lower(id);
@@ -354,6 +366,30 @@ fn operand_key(o: &Operand) -> (u8, u64) {
     }
 }
 
+/// Factors sorted, exponents of equal ones added, constants multiplied into one (first).
+fn normalized(mut m: Mono) -> Mono {
+    let mut c = Num::ONE;
+    m.retain(|&(o, k)| match o {
+        Operand::Const(v) => {
+            c = c * v.pow(Rat::int(k as i64));
+            false
+        }
+        _ => true,
+    });
+    m.sort_by_key(|f| operand_key(&f.0));
+    let mut out: Mono = Vec::with_capacity(m.len() + 1);
+    if !c.is_one() {
+        out.push((Operand::Const(c), 1));
+    }
+    for (o, k) in m {
+        match out.last_mut() {
+            Some(last) if last.0 == o => last.1 += k,
+            _ => out.push((o, k)),
+        }
+    }
+    out
+}
+
 /// Whether every factor of `p` is in `m` with at least its exponent.
 fn divides(p: &Mono, m: &Mono) -> bool {
     p.iter()
@@ -440,6 +476,9 @@ impl Lowering<'_> {
     /// `Π bᵏ`, reusing the largest product already computed whose factors are among these
     /// (`a·b·c·d` after `a·b·c` costs one multiplication, `γ·x⁴` after `γ·x³` too).
     fn mono(&mut self, m: &Mono) -> Operand {
+        if m.is_empty() {
+            return Operand::Const(Num::ONE);
+        }
         if m.len() == 1 {
             return self.power(m[0].0, m[0].1);
         }
@@ -462,6 +501,17 @@ impl Lowering<'_> {
         };
         self.register(m, o);
         o
+    }
+
+    /// `k·a` as a product (so `2·x·y` reuses `2·x`, and `2·x` is found in `2·x·y`).
+    fn scaled(&mut self, k: Num, a: Operand) -> Operand {
+        let mut m: Mono = vec![(Operand::Const(k), 1)];
+        match self.mono_of.get(&a) {
+            Some(f) => m.extend(f.iter().copied()),
+            None => m.push((a, 1)),
+        }
+        let m = normalized(m);
+        self.mono(&m)
     }
 
     fn register(&mut self, m: &Mono, o: Operand) {
@@ -502,29 +552,116 @@ impl Lowering<'_> {
         Some(it.fold(first, |acc, &o| self.binary(Instr::Mul(acc, o))))
     }
 
-    /// Σ ± items with as few operations as possible: positives first, then subtractions; an
-    /// all-negative sum is computed positive and returned negated.
+    /// Σ ± items with as few operations as possible: the largest sum already computed among
+    /// the items (or its negation) is reused; the rest is added positives first, then
+    /// subtracted; an all-negative sum is computed positive and returned negated.
     fn signed_sum(&mut self, items: &[Signed]) -> Signed {
+        if items.len() == 1 {
+            return items[0];
+        }
+        let mut key: Terms = items.iter().map(|s| (s.op, s.neg)).collect();
+        key.sort_by_key(|t| (operand_key(&t.0), t.1));
+        if key.windows(2).any(|w| w[0].0 == w[1].0) {
+            // A repeated operand: no reuse (the keys are sets).
+            return self.plain_sum(items, None);
+        }
+        if let Some(&v) = self.sums.get(&key) {
+            return v;
+        }
+        let flipped: Terms = key.iter().map(|&(o, n)| (o, !n)).collect();
+        if let Some(&v) = self.sums.get(&flipped) {
+            return Signed { op: v.op, neg: !v.neg };
+        }
+        let v = match self.largest_sub_sum(&key) {
+            Some((part, flip)) => {
+                let pv = self.sums[&part];
+                let mut rest: Vec<Signed> = key
+                    .iter()
+                    .filter(|&&(o, n)| !part.iter().any(|&(p, m)| p == o && (m != n) == flip))
+                    .map(|&(op, neg)| Signed { op, neg })
+                    .collect();
+                rest.push(Signed {
+                    op: pv.op,
+                    neg: pv.neg ^ flip,
+                });
+                self.signed_sum(&rest)
+            }
+            None => self.plain_sum(items, Some(())),
+        };
+        self.register_sum(key, v);
+        v
+    }
+
+    /// The left fold of `items`; with `register`, each partial sum is recorded for reuse.
+    fn plain_sum(&mut self, items: &[Signed], register: Option<()>) -> Signed {
         let pos: Vec<Operand> = items.iter().filter(|s| !s.neg).map(|s| s.op).collect();
         let negs: Vec<Operand> = items.iter().filter(|s| s.neg).map(|s| s.op).collect();
+        let mut done: Terms = Vec::new();
+        let note = |l: &mut Self, done: &mut Terms, t: (Operand, bool), v: Signed| {
+            done.push(t);
+            if register.is_some() && done.len() >= 2 && done.len() < items.len() {
+                let mut k = done.clone();
+                k.sort_by_key(|t| (operand_key(&t.0), t.1));
+                l.register_sum(k, v);
+            }
+        };
         if pos.is_empty() {
             let mut acc = negs[0];
+            done.push((acc, true));
             for &o in &negs[1..] {
                 acc = self.binary(Instr::Add(acc, o));
+                note(self, &mut done, (o, true), Signed { op: acc, neg: true });
             }
             return Signed { op: acc, neg: true };
         }
         let mut acc = pos[0];
+        done.push((acc, false));
         for &o in &pos[1..] {
             acc = self.binary(Instr::Add(acc, o));
+            note(self, &mut done, (o, false), Signed { op: acc, neg: false });
         }
         for &o in &negs {
             acc = self.binary(Instr::Sub(acc, o));
+            note(self, &mut done, (o, true), Signed { op: acc, neg: false });
         }
         Signed {
             op: acc,
             neg: false,
         }
+    }
+
+    fn register_sum(&mut self, key: Terms, v: Signed) {
+        for &(o, _) in &key {
+            self.with_term.entry(o).or_default().push(key.clone());
+        }
+        self.sums.insert(key, v);
+    }
+
+    /// The computed sum with the most terms that is among `key`'s terms, as computed or
+    /// negated (`true`), and not all of them.
+    fn largest_sub_sum(&self, key: &Terms) -> Option<(Terms, bool)> {
+        let mut best: Option<(usize, &Terms, bool)> = None;
+        for &(o, _) in key {
+            let Some(list) = self.with_term.get(&o) else {
+                continue;
+            };
+            for part in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
+                let len = part.len();
+                if len < 2 || len >= key.len() || best.is_some_and(|b| b.0 >= len) {
+                    continue;
+                }
+                for flip in [false, true] {
+                    let inside = part
+                        .iter()
+                        .all(|&(p, m)| key.iter().any(|&(q, n)| q == p && (m != n) == flip));
+                    if inside {
+                        best = Some((len, part, flip));
+                        break;
+                    }
+                }
+            }
+        }
+        best.map(|b| (b.1.clone(), b.2))
     }
 
     fn lower(&mut self, id: Id) -> Signed {
@@ -569,7 +706,7 @@ impl Lowering<'_> {
                     if mag.is_one() {
                         items.push(inner);
                     } else {
-                        let m = self.binary(Instr::Mul(Operand::Const(mag), inner.op));
+                        let m = self.scaled(mag, inner.op);
                         items.push(Signed {
                             op: m,
                             neg: inner.neg,
@@ -609,15 +746,8 @@ impl Lowering<'_> {
                     }
                 }
                 let n = (!num.is_empty()).then(|| {
-                    num.sort_by_key(|f| operand_key(&f.0));
-                    let mut merged: Mono = Vec::with_capacity(num.len());
-                    for (o, k) in num {
-                        match merged.last_mut() {
-                            Some(last) if last.0 == o => last.1 += k,
-                            _ => merged.push((o, k)),
-                        }
-                    }
-                    self.mono(&merged)
+                    let m = normalized(num);
+                    self.mono(&m)
                 });
                 let d = self.product(&den);
                 let op = match (n, d) {
@@ -794,6 +924,36 @@ mod tests {
         let p = Program::build(&g, &[e]);
         assert_eq!(p.ops(), p.instrs.len());
         assert!(p.uses().iter().all(|&u| u > 0));
+    }
+
+    #[test]
+    fn sums_reuse_the_largest_sum_computed() {
+        let mut g = Graph::new();
+        let [a, b, c, d, e] = ["a", "b", "c", "d", "e"].map(|n| g.symbol(n));
+        let s1 = g.sum(&[a, b, c, d]);
+        let s2 = g.sum(&[a, b, c, d, e]);
+        // a + b + c + d (3), then (…) + e (1)
+        let p = Program::build(&g, &[s1, s2]);
+        assert_eq!(p.ops(), 4);
+        // e − a − b − c − d = e − (a + b + c + d) (1 more)
+        let m = Num::MINUS_ONE;
+        let s3 = g.add_terms(Num::ZERO, &[(a, m), (b, m), (c, m), (d, m), (e, Num::ONE)]);
+        let p = Program::build(&g, &[s1, s3]);
+        assert_eq!(p.ops(), 4);
+        let v = p.eval(&|s| (s.index() + 1) as f64);
+        assert_eq!(v, vec![10.0, -5.0]);
+    }
+
+    #[test]
+    fn coefficients_join_products() {
+        let mut g = Graph::new();
+        let [x, y] = ["x", "y"].map(|n| g.symbol(n));
+        let x2 = g.scale(x, 2);
+        let xy = g.mul(x, y);
+        let xy2 = g.scale(xy, 2);
+        // 2·x (1), (2·x)·y (1)
+        let p = Program::build(&g, &[x2, xy2]);
+        assert_eq!(p.ops(), 2);
     }
 
     #[test]
