@@ -176,14 +176,6 @@ pub fn derive(
         let grad = g.gradient(zi, &wrt)?;
         let (gx, rest) = grad.split_at(i + 1);
         let (gy, ci) = rest.split_at(i + 1);
-        let mut d_terms: Vec<(Id, Num)> = (0..=i)
-            .map(|k| (g.mul(gx[k], rates[k]), Num::ONE))
-            .collect();
-        for (j, &gyj) in gy.iter().enumerate() {
-            let next = g.sym_node(s.yd[j + 1]);
-            d_terms.push((g.mul(gyj, next), Num::ONE));
-        }
-        let dzi = g.add_terms(Num::ZERO, &d_terms);
         let wi: Vec<Id> = (0..np)
             .map(|j| {
                 let t: Vec<(Id, Num)> = (0..=i)
@@ -198,21 +190,52 @@ pub fn derive(
                 if i == 0 { wz } else { g.add(tau[i - 1][j], wz) }
             })
             .collect();
-        // g_i z_{i+1} = D z_i + k_i z_i + g_{i−1} z_{i−1} + c_iᵀΓτ_i + σ_iᵀΓw_i
+        // g_i z_{i+1} = D z_i + k_i z_i + g_{i−1} z_{i−1} + c_iᵀΓτ_i + σ_iᵀΓw_i, where
+        // D z_i + σ_iᵀΓw_i = ∇_x z_i·(F̂ + ΦΓσ_i) + ∇_yd z_i·(yd_{j+1}): σ_iᵀΓw_i folded
+        // into the state direction costs one product per state, not one per state and unknown.
+        let mut terms: Vec<(Id, Num)> = Vec::with_capacity(2 * i + 4 + np);
+        for k in 0..=i {
+            let mut dir = vec![(rates[k], Num::ONE)];
+            for j in 0..np {
+                if !g.is_zero(lp.phi[k][j]) && !g.is_zero(sigma[j]) {
+                    dir.push((g.product(&[lp.phi[k][j], gam[j], sigma[j]]), Num::ONE));
+                }
+            }
+            let dir = g.add_terms(Num::ZERO, &dir);
+            terms.push((g.mul(gx[k], dir), Num::ONE));
+        }
+        let shift: Vec<(Id, Num)> = gy
+            .iter()
+            .enumerate()
+            .map(|(j, &gyj)| {
+                let next = g.sym_node(s.yd[j + 1]);
+                (g.mul(gyj, next), Num::ONE)
+            })
+            .collect();
+        terms.extend_from_slice(&shift);
         let ki = g.sym_node(s.k[i]);
-        let mut terms = vec![(dzi, Num::ONE), (g.mul(ki, zi), Num::ONE)];
+        terms.push((g.mul(ki, zi), Num::ONE));
         if i > 0 {
             terms.push((g.mul(p.g[i - 1], z[i - 1]), Num::ONE));
         }
+        // Γτ_i (θ̂̇ at the last level), before the products that contain it.
+        for j in 0..np {
+            g.mul(gam[j], ti[j]);
+        }
         for j in 0..np {
             terms.push((g.product(&[ci[j], gam[j], ti[j]]), Num::ONE));
-            terms.push((g.product(&[sigma[j], gam[j], wi[j]]), Num::ONE));
         }
         let num = g.add_terms(Num::ZERO, &terms);
         for j in 0..np {
             let zc = g.mul(zi, ci[j]);
             sigma[j] = g.add(sigma[j], zc);
         }
+        // D z_i itself (for V̇): ∇_x z_i·F̂ + ∇_yd z_i·(yd_{j+1}).
+        let mut d_terms: Vec<(Id, Num)> = (0..=i)
+            .map(|k| (g.mul(gx[k], rates[k]), Num::ONE))
+            .collect();
+        d_terms.extend(shift);
+        let dzi = g.add_terms(Num::ZERO, &d_terms);
         dz.push(dzi);
         c.push(ci.to_vec());
         w.push(wi);
