@@ -13,7 +13,8 @@
 //! - computes a sum from the largest sum already computed among its terms, or its negation
 //!   (`a + b + c + d + e = (a + b + c + d) + e`),
 //! - carries signs lazily, so `x − (a + b)` costs what it reads and negations are only
-//!   materialised where a value leaves the arithmetic (a call, an output),
+//!   materialised where a value leaves the arithmetic (a call, an output; an output
+//!   `−(a − b)/c` that alone reads its sum is computed as `(b − a)/c`),
 //! - and drops what no output reads.
 //!
 //! [`Program::ops`] counts exactly the operations the emitted Rust performs: `+ − × ÷`, unary
@@ -176,6 +177,8 @@ struct Lowering<'g> {
     sums: FxHashMap<Terms, Signed>,
     /// The sums already computed that have a given term, newest last.
     with_term: FxHashMap<Operand, Vec<Terms>>,
+    /// The terms of the sum each register holds.
+    terms_of: FxHashMap<Operand, Terms>,
 }
 
 /// A sum `Σ ±t` of operands: (operand, subtracted), sorted.
@@ -231,13 +234,16 @@ impl Program {
             with_factor: FxHashMap::default(),
             sums: FxHashMap::default(),
             with_term: FxHashMap::default(),
+            terms_of: FxHashMap::default(),
         };
         for &id in &order {
             let v = l.lower(id);
             l.value.insert(id, v);
         }
-        let outputs = roots.iter().map(|r| l.materialize(*r)).collect();
-        l.p.outputs = outputs;
+        for &r in roots {
+            let o = l.output(r);
+            l.p.outputs.push(o);
+        }
         l.p.without_dead_code()
     }
 
@@ -439,6 +445,82 @@ impl Lowering<'_> {
         o
     }
 
+    /// An output: as [`Lowering::materialize`], except that `−(Σ ±t)/d` or `−(Σ ±t)·d` whose
+    /// sum and quotient nothing else reads is computed as `(Σ ∓t)/d`, without the negation.
+    fn output(&mut self, id: Id) -> Operand {
+        let v = self.value[&id];
+        if let (Operand::Reg(r), true) = (v.op, v.neg)
+            && !self.materialized.contains_key(&id)
+            && let Some(o) = self.flipped_quotient(r as usize)
+        {
+            self.materialized.insert(id, o);
+            return o;
+        }
+        self.materialize(id)
+    }
+
+    fn flipped_quotient(&mut self, r: usize) -> Option<Operand> {
+        let (a, d, div) = match self.p.instrs[r] {
+            Instr::Div(a @ Operand::Reg(_), d) => (a, d, true),
+            Instr::Mul(a @ Operand::Reg(_), d) | Instr::Mul(d, a @ Operand::Reg(_))
+                if self.terms_of.contains_key(&a) =>
+            {
+                (a, d, false)
+            }
+            _ => return None,
+        };
+        let terms = self.terms_of.get(&a)?.clone();
+        if !terms.iter().any(|t| t.1) || !terms.iter().any(|t| !t.1) {
+            return None;
+        }
+        // Read by nothing but the quotient, which is read by nothing (nor by an output);
+        // the sum's own additions read by nothing else either, so all of them are freed.
+        let uses = self.p.uses();
+        let reads = |o: &Operand| match o {
+            Operand::Reg(q) => uses[*q as usize] + self.p.outputs.iter().filter(|x| *x == o).count(),
+            _ => 0,
+        };
+        let Operand::Reg(ar) = a else { return None };
+        if reads(&Operand::Reg(r as u32)) != 0 || reads(&a) != 1 {
+            return None;
+        }
+        let mut private = 0usize;
+        let mut stack = vec![ar as usize];
+        while let Some(q) = stack.pop() {
+            match self.p.instrs[q] {
+                Instr::Add(x, y) | Instr::Sub(x, y) => {
+                    private += 1;
+                    for o in [x, y] {
+                        if let Operand::Reg(c) = o
+                            && reads(&o) == 1
+                            && matches!(self.p.instrs[c as usize], Instr::Add(..) | Instr::Sub(..))
+                        {
+                            stack.push(c as usize);
+                        }
+                    }
+                }
+                _ => return None,
+            }
+        }
+        if private + 1 < terms.len() {
+            return None;
+        }
+        let items: Vec<Signed> = terms
+            .iter()
+            .map(|&(op, neg)| Signed { op, neg: !neg })
+            .collect();
+        let s = self.plain_sum(&items, None);
+        if s.neg {
+            return None;
+        }
+        let ins = if div {
+            Instr::Div(s.op, d)
+        } else {
+            Instr::Mul(s.op, d)
+        };
+        Some(self.binary(ins))
+    }
+
     fn materialize(&mut self, id: Id) -> Operand {
         if let Some(&o) = self.materialized.get(&id) {
             return o;
@@ -631,6 +713,14 @@ impl Lowering<'_> {
     }
 
     fn register_sum(&mut self, key: Terms, v: Signed) {
+        if let Operand::Reg(_) = v.op {
+            let holds = if v.neg {
+                key.iter().map(|&(o, n)| (o, !n)).collect()
+            } else {
+                key.clone()
+            };
+            self.terms_of.entry(v.op).or_insert(holds);
+        }
         for &(o, _) in &key {
             self.with_term.entry(o).or_default().push(key.clone());
         }
@@ -942,6 +1032,23 @@ mod tests {
         assert_eq!(p.ops(), 4);
         let v = p.eval(&|s| (s.index() + 1) as f64);
         assert_eq!(v, vec![10.0, -5.0]);
+    }
+
+    #[test]
+    fn a_negated_quotient_flips_its_sum_instead() {
+        let mut g = Graph::new();
+        let [a, b, c] = ["a", "b", "c"].map(|n| g.symbol(n));
+        let s = g.add_terms(Num::ZERO, &[(a, Num::ONE), (b, Num::MINUS_ONE)]);
+        let q = g.div(s, c);
+        let u = g.neg(q);
+        // (b − a)/c: 2 operations, no negation
+        let p = Program::build(&g, &[u]);
+        assert_eq!(p.ops(), 2);
+        let v = p.eval(&|s| (s.index() + 1) as f64);
+        assert_eq!(v, vec![(2.0 - 1.0) / 3.0]);
+        // With the sum read elsewhere too, the negation stays.
+        let p = Program::build(&g, &[u, s]);
+        assert_eq!(p.ops(), 3);
     }
 
     #[test]
