@@ -267,7 +267,9 @@ fn errors_virtual_controls_and_their_derivatives_follow_the_definitions() {
                 z[i + 1],
                 x[i + 1] - alpha[i],
                 sc,
-                1e-15,
+                // Two programs (errors, virtual controls), each sharing its own sums and
+                // products: equal up to a few roundings.
+                1e-14,
             );
         }
         let v = c.lyapunov(&x, &yd);

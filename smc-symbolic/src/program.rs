@@ -190,6 +190,10 @@ type Mono = Vec<(Operand, u64)>;
 /// How many products containing one factor are tried as a part of a new product.
 const SUB_PRODUCT_CANDIDATES: usize = 64;
 
+/// Products of more factors, and sums of more terms, are computed as they read, without
+/// looking for parts computed before (which would cost time quadratic in their length).
+const REUSE_MAX_LEN: usize = 48;
+
 impl Program {
     /// Lowers the DAG of `roots` to a program.
     pub fn build(g: &Graph, roots: &[Id]) -> Program {
@@ -396,10 +400,12 @@ fn normalized(mut m: Mono) -> Mono {
     out
 }
 
-/// Whether every factor of `p` is in `m` with at least its exponent.
+/// Whether every factor of `p` is in `m` with at least its exponent (both sorted).
 fn divides(p: &Mono, m: &Mono) -> bool {
-    p.iter()
-        .all(|&(o, k)| m.iter().any(|&(q, j)| q == o && j >= k))
+    p.iter().all(|&(o, k)| {
+        m.binary_search_by_key(&operand_key(&o), |f| operand_key(&f.0))
+            .is_ok_and(|i| m[i].1 >= k)
+    })
 }
 
 /// `m / p` (`p` divides `m`).
@@ -445,8 +451,9 @@ impl Lowering<'_> {
         o
     }
 
-    /// An output: as [`Lowering::materialize`], except that `−(Σ ±t)/d` or `−(Σ ±t)·d` whose
-    /// sum and quotient nothing else reads is computed as `(Σ ∓t)/d`, without the negation.
+    /// An output: as [`Lowering::materialize`], except that `−(Σ ±t)`, `−(Σ ±t)/d` or
+    /// `−(Σ ±t)·d` whose sum (and quotient) nothing else reads is computed as `Σ ∓t`,
+    /// `(Σ ∓t)/d`, without the negation.
     fn output(&mut self, id: Id) -> Operand {
         let v = self.value[&id];
         if let (Operand::Reg(r), true) = (v.op, v.neg)
@@ -461,11 +468,14 @@ impl Lowering<'_> {
 
     fn flipped_quotient(&mut self, r: usize) -> Option<Operand> {
         let (a, d, div) = match self.p.instrs[r] {
-            Instr::Div(a @ Operand::Reg(_), d) => (a, d, true),
+            Instr::Add(..) | Instr::Sub(..) if self.terms_of.contains_key(&Operand::Reg(r as u32)) => {
+                (Operand::Reg(r as u32), None, false)
+            }
+            Instr::Div(a @ Operand::Reg(_), d) => (a, Some(d), true),
             Instr::Mul(a @ Operand::Reg(_), d) | Instr::Mul(d, a @ Operand::Reg(_))
                 if self.terms_of.contains_key(&a) =>
             {
-                (a, d, false)
+                (a, Some(d), false)
             }
             _ => return None,
         };
@@ -481,7 +491,8 @@ impl Lowering<'_> {
             _ => 0,
         };
         let Operand::Reg(ar) = a else { return None };
-        if reads(&Operand::Reg(r as u32)) != 0 || reads(&a) != 1 {
+        let own = if d.is_some() { 1 } else { 0 };
+        if d.is_some() && reads(&Operand::Reg(r as u32)) != 0 || reads(&a) != own {
             return None;
         }
         let mut private = 0usize;
@@ -513,12 +524,11 @@ impl Lowering<'_> {
         if s.neg {
             return None;
         }
-        let ins = if div {
-            Instr::Div(s.op, d)
-        } else {
-            Instr::Mul(s.op, d)
-        };
-        Some(self.binary(ins))
+        Some(match d {
+            None => s.op,
+            Some(d) if div => self.binary(Instr::Div(s.op, d)),
+            Some(d) => self.binary(Instr::Mul(s.op, d)),
+        })
     }
 
     fn materialize(&mut self, id: Id) -> Operand {
@@ -567,6 +577,14 @@ impl Lowering<'_> {
         if let Some(&o) = self.monos.get(m) {
             return o;
         }
+        if m.len() > REUSE_MAX_LEN {
+            let mut acc = self.power(m[0].0, m[0].1);
+            for &(f, k) in &m[1..] {
+                let p = self.power(f, k);
+                acc = self.binary(Instr::Mul(acc, p));
+            }
+            return acc;
+        }
         let o = match self.largest_part(m) {
             Some(part) => {
                 let rest = without(m, &part);
@@ -589,8 +607,8 @@ impl Lowering<'_> {
     fn scaled(&mut self, k: Num, a: Operand) -> Operand {
         let mut m: Mono = vec![(Operand::Const(k), 1)];
         match self.mono_of.get(&a) {
-            Some(f) => m.extend(f.iter().copied()),
-            None => m.push((a, 1)),
+            Some(f) if f.len() <= REUSE_MAX_LEN => m.extend(f.iter().copied()),
+            _ => m.push((a, 1)),
         }
         let m = normalized(m);
         self.mono(&m)
@@ -643,7 +661,7 @@ impl Lowering<'_> {
         }
         let mut key: Terms = items.iter().map(|s| (s.op, s.neg)).collect();
         key.sort_by_key(|t| (operand_key(&t.0), t.1));
-        if key.windows(2).any(|w| w[0].0 == w[1].0) {
+        if key.len() > REUSE_MAX_LEN || key.windows(2).any(|w| w[0].0 == w[1].0) {
             // A repeated operand: no reuse (the keys are sets).
             return self.plain_sum(items, None);
         }
@@ -741,9 +759,10 @@ impl Lowering<'_> {
                     continue;
                 }
                 for flip in [false, true] {
-                    let inside = part
-                        .iter()
-                        .all(|&(p, m)| key.iter().any(|&(q, n)| q == p && (m != n) == flip));
+                    let inside = part.iter().all(|&(p, m)| {
+                        key.binary_search_by_key(&operand_key(&p), |t| operand_key(&t.0))
+                            .is_ok_and(|i| (m != key[i].1) == flip)
+                    });
                     if inside {
                         best = Some((len, part, flip));
                         break;
@@ -823,8 +842,10 @@ impl Lowering<'_> {
                             neg = !neg;
                         }
                         match self.mono_of.get(&bv.op) {
-                            Some(m) => num.extend(m.iter().map(|&(o, j)| (o, j * k))),
-                            None => num.push((bv.op, k)),
+                            Some(m) if m.len() <= REUSE_MAX_LEN => {
+                                num.extend(m.iter().map(|&(o, j)| (o, j * k)))
+                            }
+                            _ => num.push((bv.op, k)),
                         }
                         continue;
                     }
@@ -1049,6 +1070,11 @@ mod tests {
         // With the sum read elsewhere too, the negation stays.
         let p = Program::build(&g, &[u, s]);
         assert_eq!(p.ops(), 3);
+        // −(a − b) = b − a
+        let ns = g.neg(s);
+        let p = Program::build(&g, &[ns]);
+        assert_eq!(p.ops(), 1);
+        assert_eq!(p.eval(&|s| (s.index() + 1) as f64), vec![1.0]);
     }
 
     #[test]
