@@ -171,12 +171,16 @@ struct Lowering<'g> {
     monos: FxHashMap<Mono, Operand>,
     /// The factors of the register holding each product.
     mono_of: FxHashMap<Operand, Mono>,
-    /// The products already computed that have a given factor, newest last.
-    with_factor: FxHashMap<Operand, Vec<Mono>>,
+    /// The products already computed that have a given factor (in `mono_list`), newest last.
+    with_factor: FxHashMap<Operand, Vec<u32>>,
+    /// Every product registered, in order (what `with_factor` indexes).
+    mono_list: Vec<Mono>,
     /// Sums already computed, by their signed terms (sorted), and the value holding each.
     sums: FxHashMap<Terms, Signed>,
-    /// The sums already computed that have a given term, newest last.
-    with_term: FxHashMap<Operand, Vec<Terms>>,
+    /// The sums already computed that have a given term (in `sum_list`), newest last.
+    with_term: FxHashMap<Operand, Vec<u32>>,
+    /// Every sum registered, in order (what `with_term` indexes).
+    sum_list: Vec<Terms>,
     /// The terms of the sum each register holds.
     terms_of: FxHashMap<Operand, Terms>,
 }
@@ -236,8 +240,10 @@ impl Program {
             monos: FxHashMap::default(),
             mono_of: FxHashMap::default(),
             with_factor: FxHashMap::default(),
+            mono_list: Vec::new(),
             sums: FxHashMap::default(),
             with_term: FxHashMap::default(),
+            sum_list: Vec::new(),
             terms_of: FxHashMap::default(),
         };
         for &id in &order {
@@ -619,9 +625,11 @@ impl Lowering<'_> {
         if matches!(o, Operand::Reg(_)) {
             self.mono_of.entry(o).or_insert_with(|| m.clone());
         }
+        let at = self.mono_list.len() as u32;
         for &(f, _) in m {
-            self.with_factor.entry(f).or_default().push(m.clone());
+            self.with_factor.entry(f).or_default().push(at);
         }
+        self.mono_list.push(m.clone());
     }
 
     /// The computed product of highest degree that divides `m` (and is not `m`).
@@ -633,7 +641,8 @@ impl Lowering<'_> {
             let Some(list) = self.with_factor.get(&f) else {
                 continue;
             };
-            for p in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
+            for &at in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
+                let p = &self.mono_list[at as usize];
                 let d = degree(p);
                 if d < 2 || d >= total || best.is_some_and(|b| b.0 >= d) {
                     continue;
@@ -739,9 +748,11 @@ impl Lowering<'_> {
             };
             self.terms_of.entry(v.op).or_insert(holds);
         }
+        let at = self.sum_list.len() as u32;
         for &(o, _) in &key {
-            self.with_term.entry(o).or_default().push(key.clone());
+            self.with_term.entry(o).or_default().push(at);
         }
+        self.sum_list.push(key.clone());
         self.sums.insert(key, v);
     }
 
@@ -753,7 +764,8 @@ impl Lowering<'_> {
             let Some(list) = self.with_term.get(&o) else {
                 continue;
             };
-            for part in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
+            for &at in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
+                let part = &self.sum_list[at as usize];
                 let len = part.len();
                 if len < 2 || len >= key.len() || best.is_some_and(|b| b.0 >= len) {
                     continue;
