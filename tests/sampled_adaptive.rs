@@ -73,7 +73,11 @@ macro_rules! against_differences {
         // The same law in two programs: equal up to the rounding of how each shares its
         // sums and products.
         let u = c.control(x, yd);
-        assert!((lin.u[0] - u).abs() <= 1e-13 * (1.0 + u.abs()), "{} vs {u}", lin.u[0]);
+        assert!(
+            (lin.u[0] - u).abs() <= 1e-13 * (1.0 + u.abs()),
+            "{} vs {u}",
+            lin.u[0]
+        );
         let at = |s: &[f64]| -> (_, [f64; $n], [f64; $p]) {
             let mut k = *c;
             k.theta_hat = core::array::from_fn(|j| s[$n + j]);

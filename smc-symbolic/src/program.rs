@@ -173,16 +173,18 @@ struct Lowering<'g> {
     mono_of: FxHashMap<Operand, Mono>,
     /// The products already computed that have a given factor (in `mono_list`), newest last.
     with_factor: FxHashMap<Operand, Vec<u32>>,
-    /// Every product registered, in order (what `with_factor` indexes).
-    mono_list: Vec<Mono>,
+    /// Every product registered, in order (what `with_factor` indexes), with its signature.
+    mono_list: Vec<(Mono, u64)>,
     /// Sums already computed, by their signed terms (sorted), and the value holding each.
     sums: FxHashMap<Terms, Signed>,
     /// The sums already computed that have a given term (in `sum_list`), newest last.
     with_term: FxHashMap<Operand, Vec<u32>>,
-    /// Every sum registered, in order (what `with_term` indexes).
-    sum_list: Vec<Terms>,
+    /// Every sum registered, in order (what `with_term` indexes), with its signature.
+    sum_list: Vec<(Terms, u64)>,
     /// The terms of the sum each register holds.
     terms_of: FxHashMap<Operand, Terms>,
+    /// How many instructions and outputs read each register (kept while outputs are added).
+    reads: Vec<usize>,
 }
 
 /// A sum `Σ ±t` of operands: (operand, subtracted), sorted.
@@ -197,6 +199,9 @@ const SUB_PRODUCT_CANDIDATES: usize = 64;
 /// Products of more factors, and sums of more terms, are computed as they read, without
 /// looking for parts computed before (which would cost time quadratic in their length).
 const REUSE_MAX_LEN: usize = 48;
+
+/// The partial sums of a sum recorded for reuse: those of up to this many terms.
+const PREFIXES: usize = 8;
 
 impl Program {
     /// Lowers the DAG of `roots` to a program.
@@ -245,14 +250,19 @@ impl Program {
             with_term: FxHashMap::default(),
             sum_list: Vec::new(),
             terms_of: FxHashMap::default(),
+            reads: Vec::new(),
         };
         for &id in &order {
             let v = l.lower(id);
             l.value.insert(id, v);
         }
+        l.reads = l.p.uses();
         for &r in roots {
             let o = l.output(r);
             l.p.outputs.push(o);
+            if let Operand::Reg(q) = o {
+                l.reads[q as usize] += 1;
+            }
         }
         l.p.without_dead_code()
     }
@@ -382,6 +392,16 @@ fn operand_key(o: &Operand) -> (u8, u64) {
     }
 }
 
+/// A 64-bit set of the operands (one bit each, by hash): a part's signature has no bit
+/// that the whole's lacks, which rules most candidates out without comparing them.
+fn signature<'a>(ops: impl Iterator<Item = &'a Operand>) -> u64 {
+    ops.fold(0, |s, o| {
+        let (kind, v) = operand_key(o);
+        let h = (v ^ (u64::from(kind) << 61)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        s | 1 << (h >> 58)
+    })
+}
+
 /// Factors sorted, exponents of equal ones added, constants multiplied into one (first).
 fn normalized(mut m: Mono) -> Mono {
     let mut c = Num::ONE;
@@ -469,12 +489,24 @@ impl Lowering<'_> {
             self.materialized.insert(id, o);
             return o;
         }
-        self.materialize(id)
+        let from = self.p.instrs.len();
+        let o = self.materialize(id);
+        self.reads.resize(self.p.instrs.len(), 0);
+        for i in from..self.p.instrs.len() {
+            for x in self.p.instrs[i].operands() {
+                if let Operand::Reg(q) = x {
+                    self.reads[q as usize] += 1;
+                }
+            }
+        }
+        o
     }
 
     fn flipped_quotient(&mut self, r: usize) -> Option<Operand> {
         let (a, d, div) = match self.p.instrs[r] {
-            Instr::Add(..) | Instr::Sub(..) if self.terms_of.contains_key(&Operand::Reg(r as u32)) => {
+            Instr::Add(..) | Instr::Sub(..)
+                if self.terms_of.contains_key(&Operand::Reg(r as u32)) =>
+            {
                 (Operand::Reg(r as u32), None, false)
             }
             Instr::Div(a @ Operand::Reg(_), d) => (a, Some(d), true),
@@ -491,9 +523,9 @@ impl Lowering<'_> {
         }
         // Read by nothing but the quotient, which is read by nothing (nor by an output);
         // the sum's own additions read by nothing else either, so all of them are freed.
-        let uses = self.p.uses();
+        let uses = &self.reads;
         let reads = |o: &Operand| match o {
-            Operand::Reg(q) => uses[*q as usize] + self.p.outputs.iter().filter(|x| *x == o).count(),
+            Operand::Reg(q) => uses[*q as usize],
             _ => 0,
         };
         let Operand::Reg(ar) = a else { return None };
@@ -526,15 +558,23 @@ impl Lowering<'_> {
             .iter()
             .map(|&(op, neg)| Signed { op, neg: !neg })
             .collect();
+        let from = self.p.instrs.len();
         let s = self.plain_sum(&items, None);
-        if s.neg {
-            return None;
+        let o = match (s.neg, d) {
+            (true, _) => None,
+            (false, None) => Some(s.op),
+            (false, Some(d)) if div => Some(self.binary(Instr::Div(s.op, d))),
+            (false, Some(d)) => Some(self.binary(Instr::Mul(s.op, d))),
+        };
+        self.reads.resize(self.p.instrs.len(), 0);
+        for i in from..self.p.instrs.len() {
+            for x in self.p.instrs[i].operands() {
+                if let Operand::Reg(q) = x {
+                    self.reads[q as usize] += 1;
+                }
+            }
         }
-        Some(match d {
-            None => s.op,
-            Some(d) if div => self.binary(Instr::Div(s.op, d)),
-            Some(d) => self.binary(Instr::Mul(s.op, d)),
-        })
+        o
     }
 
     fn materialize(&mut self, id: Id) -> Operand {
@@ -629,20 +669,28 @@ impl Lowering<'_> {
         for &(f, _) in m {
             self.with_factor.entry(f).or_default().push(at);
         }
-        self.mono_list.push(m.clone());
+        self.mono_list
+            .push((m.clone(), signature(m.iter().map(|f| &f.0))));
     }
 
     /// The computed product of highest degree that divides `m` (and is not `m`).
     fn largest_part(&self, m: &Mono) -> Option<Mono> {
         let degree = |p: &Mono| p.iter().map(|f| f.1).sum::<u64>();
         let total = degree(m);
+        if total <= 2 {
+            return None;
+        }
         let mut best: Option<(u64, &Mono)> = None;
+        let sig = signature(m.iter().map(|f| &f.0));
         for &(f, _) in m {
             let Some(list) = self.with_factor.get(&f) else {
                 continue;
             };
             for &at in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
-                let p = &self.mono_list[at as usize];
+                let (p, psig) = &self.mono_list[at as usize];
+                if psig & !sig != 0 {
+                    continue;
+                }
                 let d = degree(p);
                 if d < 2 || d >= total || best.is_some_and(|b| b.0 >= d) {
                     continue;
@@ -679,7 +727,10 @@ impl Lowering<'_> {
         }
         let flipped: Terms = key.iter().map(|&(o, n)| (o, !n)).collect();
         if let Some(&v) = self.sums.get(&flipped) {
-            return Signed { op: v.op, neg: !v.neg };
+            return Signed {
+                op: v.op,
+                neg: !v.neg,
+            };
         }
         let v = match self.largest_sub_sum(&key) {
             Some((part, flip)) => {
@@ -708,7 +759,7 @@ impl Lowering<'_> {
         let mut done: Terms = Vec::new();
         let note = |l: &mut Self, done: &mut Terms, t: (Operand, bool), v: Signed| {
             done.push(t);
-            if register.is_some() && done.len() >= 2 && done.len() < items.len() {
+            if register.is_some() && done.len() >= 2 && done.len() < items.len().min(PREFIXES) {
                 let mut k = done.clone();
                 k.sort_by_key(|t| (operand_key(&t.0), t.1));
                 l.register_sum(k, v);
@@ -727,11 +778,27 @@ impl Lowering<'_> {
         done.push((acc, false));
         for &o in &pos[1..] {
             acc = self.binary(Instr::Add(acc, o));
-            note(self, &mut done, (o, false), Signed { op: acc, neg: false });
+            note(
+                self,
+                &mut done,
+                (o, false),
+                Signed {
+                    op: acc,
+                    neg: false,
+                },
+            );
         }
         for &o in &negs {
             acc = self.binary(Instr::Sub(acc, o));
-            note(self, &mut done, (o, true), Signed { op: acc, neg: false });
+            note(
+                self,
+                &mut done,
+                (o, true),
+                Signed {
+                    op: acc,
+                    neg: false,
+                },
+            );
         }
         Signed {
             op: acc,
@@ -752,20 +819,28 @@ impl Lowering<'_> {
         for &(o, _) in &key {
             self.with_term.entry(o).or_default().push(at);
         }
-        self.sum_list.push(key.clone());
+        self.sum_list
+            .push((key.clone(), signature(key.iter().map(|t| &t.0))));
         self.sums.insert(key, v);
     }
 
     /// The computed sum with the most terms that is among `key`'s terms, as computed or
     /// negated (`true`), and not all of them.
     fn largest_sub_sum(&self, key: &Terms) -> Option<(Terms, bool)> {
+        if key.len() <= 2 {
+            return None;
+        }
         let mut best: Option<(usize, &Terms, bool)> = None;
+        let sig = signature(key.iter().map(|t| &t.0));
         for &(o, _) in key {
             let Some(list) = self.with_term.get(&o) else {
                 continue;
             };
             for &at in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
-                let part = &self.sum_list[at as usize];
+                let (part, psig) = &self.sum_list[at as usize];
+                if psig & !sig != 0 {
+                    continue;
+                }
                 let len = part.len();
                 if len < 2 || len >= key.len() || best.is_some_and(|b| b.0 >= len) {
                     continue;
