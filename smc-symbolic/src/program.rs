@@ -185,6 +185,8 @@ struct Lowering<'g> {
     terms_of: FxHashMap<Operand, Terms>,
     /// How many instructions and outputs read each register (kept while outputs are added).
     reads: Vec<usize>,
+    /// Whether products and sums look for parts computed before (small enough DAGs).
+    reuse: bool,
 }
 
 /// A sum `Σ ±t` of operands: (operand, subtracted), sorted.
@@ -199,6 +201,11 @@ const SUB_PRODUCT_CANDIDATES: usize = 64;
 /// Products of more factors, and sums of more terms, are computed as they read, without
 /// looking for parts computed before (which would cost time quadratic in their length).
 const REUSE_MAX_LEN: usize = 48;
+
+/// Programs of DAGs larger than this are lowered without looking for parts computed before:
+/// the search costs a few times the rest of the lowering, which matters for a proc macro
+/// (a 25 000-node linearisation takes 0.3 s instead of 0.13 s in the dev profile).
+const REUSE_MAX_NODES: usize = 16_384;
 
 /// The partial sums of a sum recorded for reuse: those of up to this many terms.
 const PREFIXES: usize = 8;
@@ -251,6 +258,7 @@ impl Program {
             sum_list: Vec::new(),
             terms_of: FxHashMap::default(),
             reads: Vec::new(),
+            reuse: order.len() <= REUSE_MAX_NODES,
         };
         for &id in &order {
             let v = l.lower(id);
@@ -623,7 +631,7 @@ impl Lowering<'_> {
         if let Some(&o) = self.monos.get(m) {
             return o;
         }
-        if m.len() > REUSE_MAX_LEN {
+        if m.len() > REUSE_MAX_LEN || !self.reuse {
             let mut acc = self.power(m[0].0, m[0].1);
             for &(f, k) in &m[1..] {
                 let p = self.power(f, k);
@@ -718,7 +726,7 @@ impl Lowering<'_> {
         }
         let mut key: Terms = items.iter().map(|s| (s.op, s.neg)).collect();
         key.sort_by_key(|t| (operand_key(&t.0), t.1));
-        if key.len() > REUSE_MAX_LEN || key.windows(2).any(|w| w[0].0 == w[1].0) {
+        if key.len() > REUSE_MAX_LEN || !self.reuse || key.windows(2).any(|w| w[0].0 == w[1].0) {
             // A repeated operand: no reuse (the keys are sets).
             return self.plain_sum(items, None);
         }
