@@ -4,11 +4,18 @@
 //! Each DAG node is computed once (hash-consing already merged equal subexpressions). The
 //! lowering then
 //! - writes integer powers as multiplication chains by squaring, shared between products,
+//! - computes a product from the largest product already computed among its factors
+//!   (`γ·x⁴ = (γ·x²)·x²`, `a·b·c·d = a·(b·c·d)`), seeing through nested products,
 //! - computes `sin a` and `cos a` with one `sincos` call when both are needed,
 //! - computes `1/b` once when `b` divides in several places,
-//! - factors a common coefficient out of the terms of a sum that share it,
-//! - and carries signs lazily, so `x − (a + b)` costs what it reads and negations are only
-//!   materialised where a value leaves the arithmetic (a call, an output).
+//! - factors a common coefficient out of the terms of a sum that share it, and multiplies a
+//!   coefficient into a product like any factor (`2·x·y = (2·x)·y` when `2·x` is computed),
+//! - computes a sum from the largest sum already computed among its terms, or its negation
+//!   (`a + b + c + d + e = (a + b + c + d) + e`),
+//! - carries signs lazily, so `x − (a + b)` costs what it reads and negations are only
+//!   materialised where a value leaves the arithmetic (a call, an output; an output
+//!   `−(a − b)/c` that alone reads its sum is computed as `(b − a)/c`),
+//! - and drops what no output reads.
 //!
 //! [`Program::ops`] counts exactly the operations the emitted Rust performs: `+ − × ÷`, unary
 //! negations, and each call (`sincos` counts once).
@@ -160,7 +167,48 @@ struct Lowering<'g> {
     shared_recip: FxHashMap<Id, ()>,
     /// Arguments of which both sin and cos are needed.
     paired: FxHashMap<Id, ()>,
+    /// Products already computed, by their factors (sorted, with exponents).
+    monos: FxHashMap<Mono, Operand>,
+    /// The factors of the register holding each product.
+    mono_of: FxHashMap<Operand, Mono>,
+    /// The products already computed that have a given factor (in `mono_list`), newest last.
+    with_factor: FxHashMap<Operand, Vec<u32>>,
+    /// Every product registered, in order (what `with_factor` indexes), with its signature.
+    mono_list: Vec<(Mono, u64)>,
+    /// Sums already computed, by their signed terms (sorted), and the value holding each.
+    sums: FxHashMap<Terms, Signed>,
+    /// The sums already computed that have a given term (in `sum_list`), newest last.
+    with_term: FxHashMap<Operand, Vec<u32>>,
+    /// Every sum registered, in order (what `with_term` indexes), with its signature.
+    sum_list: Vec<(Terms, u64)>,
+    /// The terms of the sum each register holds.
+    terms_of: FxHashMap<Operand, Terms>,
+    /// How many instructions and outputs read each register (kept while outputs are added).
+    reads: Vec<usize>,
+    /// Whether products and sums look for parts computed before (small enough DAGs).
+    reuse: bool,
 }
+
+/// A sum `Σ ±t` of operands: (operand, subtracted), sorted.
+type Terms = Vec<(Operand, bool)>;
+
+/// A product `Π bᵏ` of operands with positive integer exponents, sorted by operand.
+type Mono = Vec<(Operand, u64)>;
+
+/// How many products containing one factor are tried as a part of a new product.
+const SUB_PRODUCT_CANDIDATES: usize = 64;
+
+/// Products of more factors, and sums of more terms, are computed as they read, without
+/// looking for parts computed before (which would cost time quadratic in their length).
+const REUSE_MAX_LEN: usize = 48;
+
+/// Programs of DAGs larger than this are lowered without looking for parts computed before:
+/// the search costs a few times the rest of the lowering, which matters for a proc macro
+/// (a 25 000-node linearisation takes 0.3 s instead of 0.13 s in the dev profile).
+const REUSE_MAX_NODES: usize = 16_384;
+
+/// The partial sums of a sum recorded for reuse: those of up to this many terms.
+const PREFIXES: usize = 8;
 
 impl Program {
     /// Lowers the DAG of `roots` to a program.
@@ -201,14 +249,94 @@ impl Program {
                 .filter(|s| s.1 == 3)
                 .map(|s| (s.0, ()))
                 .collect(),
+            monos: FxHashMap::default(),
+            mono_of: FxHashMap::default(),
+            with_factor: FxHashMap::default(),
+            mono_list: Vec::new(),
+            sums: FxHashMap::default(),
+            with_term: FxHashMap::default(),
+            sum_list: Vec::new(),
+            terms_of: FxHashMap::default(),
+            reads: Vec::new(),
+            reuse: order.len() <= REUSE_MAX_NODES,
         };
         for &id in &order {
             let v = l.lower(id);
             l.value.insert(id, v);
         }
-        let outputs = roots.iter().map(|r| l.materialize(*r)).collect();
-        l.p.outputs = outputs;
-        l.p
+        l.reads = l.p.uses();
+        for &r in roots {
+            let o = l.output(r);
+            l.p.outputs.push(o);
+            if let Operand::Reg(q) = o {
+                l.reads[q as usize] += 1;
+            }
+        }
+        l.p.without_dead_code()
+    }
+
+    /// Drops the instructions no output depends on (a product lowered as a node of the DAG
+    /// and then multiplied into a larger product factor by factor), renumbering registers.
+    fn without_dead_code(self) -> Program {
+        let n = self.instrs.len();
+        let mut live = vec![false; n];
+        for o in &self.outputs {
+            if let Operand::Reg(r) = o {
+                live[*r as usize] = true;
+            }
+        }
+        for i in (0..n).rev() {
+            if matches!(self.instrs[i], Instr::CosOfPrevious) && live[i] {
+                live[i - 1] = true;
+            }
+            if !live[i] {
+                continue;
+            }
+            for o in self.instrs[i].operands() {
+                if let Operand::Reg(r) = o {
+                    live[r as usize] = true;
+                }
+            }
+        }
+        // The cosine half stays with its sine (it costs nothing).
+        for i in 1..n {
+            if matches!(self.instrs[i], Instr::CosOfPrevious) && live[i - 1] {
+                live[i] = true;
+            }
+        }
+        if live.iter().all(|&l| l) {
+            return self;
+        }
+        let mut index = vec![u32::MAX; n];
+        let mut next = 0u32;
+        for i in 0..n {
+            if live[i] {
+                index[i] = next;
+                next += 1;
+            }
+        }
+        let map = |o: Operand| match o {
+            Operand::Reg(r) => Operand::Reg(index[r as usize]),
+            other => other,
+        };
+        let instrs = self
+            .instrs
+            .into_iter()
+            .zip(&live)
+            .filter(|(_, l)| **l)
+            .map(|(ins, _)| match ins {
+                Instr::Add(a, b) => Instr::Add(map(a), map(b)),
+                Instr::Sub(a, b) => Instr::Sub(map(a), map(b)),
+                Instr::Mul(a, b) => Instr::Mul(map(a), map(b)),
+                Instr::Div(a, b) => Instr::Div(map(a), map(b)),
+                Instr::Neg(a) => Instr::Neg(map(a)),
+                Instr::Call(c, args) => Instr::Call(c, args.into_iter().map(map).collect()),
+                Instr::SinCos(a) => Instr::SinCos(map(a)),
+                Instr::CosOfPrevious => Instr::CosOfPrevious,
+            })
+            .collect();
+        let outputs = self.outputs.into_iter().map(map).collect();
+        Program { instrs, outputs }
     }
 
     /// Operations performed (`+ − × ÷`, negations, calls).
@@ -272,6 +400,58 @@ fn operand_key(o: &Operand) -> (u8, u64) {
     }
 }
 
+/// A 64-bit set of the operands (one bit each, by hash): a part's signature has no bit
+/// that the whole's lacks, which rules most candidates out without comparing them.
+fn signature<'a>(ops: impl Iterator<Item = &'a Operand>) -> u64 {
+    ops.fold(0, |s, o| {
+        let (kind, v) = operand_key(o);
+        let h = (v ^ (u64::from(kind) << 61)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        s | 1 << (h >> 58)
+    })
+}
+
+/// Factors sorted, exponents of equal ones added, constants multiplied into one (first).
+fn normalized(mut m: Mono) -> Mono {
+    let mut c = Num::ONE;
+    m.retain(|&(o, k)| match o {
+        Operand::Const(v) => {
+            c = c * v.pow(Rat::int(k as i64));
+            false
+        }
+        _ => true,
+    });
+    m.sort_by_key(|f| operand_key(&f.0));
+    let mut out: Mono = Vec::with_capacity(m.len() + 1);
+    if !c.is_one() {
+        out.push((Operand::Const(c), 1));
+    }
+    for (o, k) in m {
+        match out.last_mut() {
+            Some(last) if last.0 == o => last.1 += k,
+            _ => out.push((o, k)),
+        }
+    }
+    out
+}
+
+/// Whether every factor of `p` is in `m` with at least its exponent (both sorted).
+fn divides(p: &Mono, m: &Mono) -> bool {
+    p.iter().all(|&(o, k)| {
+        m.binary_search_by_key(&operand_key(&o), |f| operand_key(&f.0))
+            .is_ok_and(|i| m[i].1 >= k)
+    })
+}
+
+/// `m / p` (`p` divides `m`).
+fn without(m: &Mono, p: &Mono) -> Mono {
+    m.iter()
+        .filter_map(|&(o, k)| {
+            let j = p.iter().find(|f| f.0 == o).map_or(0, |f| f.1);
+            (k > j).then_some((o, k - j))
+        })
+        .collect()
+}
+
 impl Lowering<'_> {
     fn push(&mut self, ins: Instr) -> Operand {
         let r = self.p.instrs.len() as u32;
@@ -305,6 +485,106 @@ impl Lowering<'_> {
         o
     }
 
+    /// An output: as [`Lowering::materialize`], except that `−(Σ ±t)`, `−(Σ ±t)/d` or
+    /// `−(Σ ±t)·d` whose sum (and quotient) nothing else reads is computed as `Σ ∓t`,
+    /// `(Σ ∓t)/d`, without the negation.
+    fn output(&mut self, id: Id) -> Operand {
+        let v = self.value[&id];
+        if let (Operand::Reg(r), true) = (v.op, v.neg)
+            && !self.materialized.contains_key(&id)
+            && let Some(o) = self.flipped_quotient(r as usize)
+        {
+            self.materialized.insert(id, o);
+            return o;
+        }
+        let from = self.p.instrs.len();
+        let o = self.materialize(id);
+        self.reads.resize(self.p.instrs.len(), 0);
+        for i in from..self.p.instrs.len() {
+            for x in self.p.instrs[i].operands() {
+                if let Operand::Reg(q) = x {
+                    self.reads[q as usize] += 1;
+                }
+            }
+        }
+        o
+    }
+
+    fn flipped_quotient(&mut self, r: usize) -> Option<Operand> {
+        let (a, d, div) = match self.p.instrs[r] {
+            Instr::Add(..) | Instr::Sub(..)
+                if self.terms_of.contains_key(&Operand::Reg(r as u32)) =>
+            {
+                (Operand::Reg(r as u32), None, false)
+            }
+            Instr::Div(a @ Operand::Reg(_), d) => (a, Some(d), true),
+            Instr::Mul(a @ Operand::Reg(_), d) | Instr::Mul(d, a @ Operand::Reg(_))
+                if self.terms_of.contains_key(&a) =>
+            {
+                (a, Some(d), false)
+            }
+            _ => return None,
+        };
+        let terms = self.terms_of.get(&a)?.clone();
+        if !terms.iter().any(|t| t.1) || !terms.iter().any(|t| !t.1) {
+            return None;
+        }
+        // Read by nothing but the quotient, which is read by nothing (nor by an output);
+        // the sum's own additions read by nothing else either, so all of them are freed.
+        let uses = &self.reads;
+        let reads = |o: &Operand| match o {
+            Operand::Reg(q) => uses[*q as usize],
+            _ => 0,
+        };
+        let Operand::Reg(ar) = a else { return None };
+        let own = if d.is_some() { 1 } else { 0 };
+        if d.is_some() && reads(&Operand::Reg(r as u32)) != 0 || reads(&a) != own {
+            return None;
+        }
+        let mut private = 0usize;
+        let mut stack = vec![ar as usize];
+        while let Some(q) = stack.pop() {
+            match self.p.instrs[q] {
+                Instr::Add(x, y) | Instr::Sub(x, y) => {
+                    private += 1;
+                    for o in [x, y] {
+                        if let Operand::Reg(c) = o
+                            && reads(&o) == 1
+                            && matches!(self.p.instrs[c as usize], Instr::Add(..) | Instr::Sub(..))
+                        {
+                            stack.push(c as usize);
+                        }
+                    }
+                }
+                _ => return None,
+            }
+        }
+        if private + 1 < terms.len() {
+            return None;
+        }
+        let items: Vec<Signed> = terms
+            .iter()
+            .map(|&(op, neg)| Signed { op, neg: !neg })
+            .collect();
+        let from = self.p.instrs.len();
+        let s = self.plain_sum(&items, None);
+        let o = match (s.neg, d) {
+            (true, _) => None,
+            (false, None) => Some(s.op),
+            (false, Some(d)) if div => Some(self.binary(Instr::Div(s.op, d))),
+            (false, Some(d)) => Some(self.binary(Instr::Mul(s.op, d))),
+        };
+        self.reads.resize(self.p.instrs.len(), 0);
+        for i in from..self.p.instrs.len() {
+            for x in self.p.instrs[i].operands() {
+                if let Operand::Reg(q) = x {
+                    self.reads[q as usize] += 1;
+                }
+            }
+        }
+        o
+    }
+
     fn materialize(&mut self, id: Id) -> Operand {
         if let Some(&o) = self.materialized.get(&id) {
             return o;
@@ -335,7 +615,100 @@ impl Lowering<'_> {
             self.binary(Instr::Mul(h, base))
         };
         self.powers.insert((base, k), o);
+        self.register(&vec![(base, k)], o);
         o
+    }
+
+    /// `Π bᵏ`, reusing the largest product already computed whose factors are among these
+    /// (`a·b·c·d` after `a·b·c` costs one multiplication, `γ·x⁴` after `γ·x³` too).
+    fn mono(&mut self, m: &Mono) -> Operand {
+        if m.is_empty() {
+            return Operand::Const(Num::ONE);
+        }
+        if m.len() == 1 {
+            return self.power(m[0].0, m[0].1);
+        }
+        if let Some(&o) = self.monos.get(m) {
+            return o;
+        }
+        if m.len() > REUSE_MAX_LEN || !self.reuse {
+            let mut acc = self.power(m[0].0, m[0].1);
+            for &(f, k) in &m[1..] {
+                let p = self.power(f, k);
+                acc = self.binary(Instr::Mul(acc, p));
+            }
+            return acc;
+        }
+        let o = match self.largest_part(m) {
+            Some(part) => {
+                let rest = without(m, &part);
+                let a = self.monos[&part];
+                let b = self.mono(&rest);
+                self.binary(Instr::Mul(a, b))
+            }
+            None => {
+                let (last, init) = m.split_last().expect("two factors or more");
+                let a = self.mono(&init.to_vec());
+                let b = self.power(last.0, last.1);
+                self.binary(Instr::Mul(a, b))
+            }
+        };
+        self.register(m, o);
+        o
+    }
+
+    /// `k·a` as a product (so `2·x·y` reuses `2·x`, and `2·x` is found in `2·x·y`).
+    fn scaled(&mut self, k: Num, a: Operand) -> Operand {
+        let mut m: Mono = vec![(Operand::Const(k), 1)];
+        match self.mono_of.get(&a) {
+            Some(f) if f.len() <= REUSE_MAX_LEN => m.extend(f.iter().copied()),
+            _ => m.push((a, 1)),
+        }
+        let m = normalized(m);
+        self.mono(&m)
+    }
+
+    fn register(&mut self, m: &Mono, o: Operand) {
+        self.monos.insert(m.clone(), o);
+        if matches!(o, Operand::Reg(_)) {
+            self.mono_of.entry(o).or_insert_with(|| m.clone());
+        }
+        let at = self.mono_list.len() as u32;
+        for &(f, _) in m {
+            self.with_factor.entry(f).or_default().push(at);
+        }
+        self.mono_list
+            .push((m.clone(), signature(m.iter().map(|f| &f.0))));
+    }
+
+    /// The computed product of highest degree that divides `m` (and is not `m`).
+    fn largest_part(&self, m: &Mono) -> Option<Mono> {
+        let degree = |p: &Mono| p.iter().map(|f| f.1).sum::<u64>();
+        let total = degree(m);
+        if total <= 2 {
+            return None;
+        }
+        let mut best: Option<(u64, &Mono)> = None;
+        let sig = signature(m.iter().map(|f| &f.0));
+        for &(f, _) in m {
+            let Some(list) = self.with_factor.get(&f) else {
+                continue;
+            };
+            for &at in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
+                let (p, psig) = &self.mono_list[at as usize];
+                if psig & !sig != 0 {
+                    continue;
+                }
+                let d = degree(p);
+                if d < 2 || d >= total || best.is_some_and(|b| b.0 >= d) {
+                    continue;
+                }
+                if divides(p, m) {
+                    best = Some((d, p));
+                }
+            }
+        }
+        best.map(|b| b.1.clone())
     }
 
     fn product(&mut self, ops: &[Operand]) -> Option<Operand> {
@@ -344,29 +717,155 @@ impl Lowering<'_> {
         Some(it.fold(first, |acc, &o| self.binary(Instr::Mul(acc, o))))
     }
 
-    /// Σ ± items with as few operations as possible: positives first, then subtractions; an
-    /// all-negative sum is computed positive and returned negated.
+    /// Σ ± items with as few operations as possible: the largest sum already computed among
+    /// the items (or its negation) is reused; the rest is added positives first, then
+    /// subtracted; an all-negative sum is computed positive and returned negated.
     fn signed_sum(&mut self, items: &[Signed]) -> Signed {
+        if items.len() == 1 {
+            return items[0];
+        }
+        let mut key: Terms = items.iter().map(|s| (s.op, s.neg)).collect();
+        key.sort_by_key(|t| (operand_key(&t.0), t.1));
+        if key.len() > REUSE_MAX_LEN || !self.reuse || key.windows(2).any(|w| w[0].0 == w[1].0) {
+            // A repeated operand: no reuse (the keys are sets).
+            return self.plain_sum(items, None);
+        }
+        if let Some(&v) = self.sums.get(&key) {
+            return v;
+        }
+        let flipped: Terms = key.iter().map(|&(o, n)| (o, !n)).collect();
+        if let Some(&v) = self.sums.get(&flipped) {
+            return Signed {
+                op: v.op,
+                neg: !v.neg,
+            };
+        }
+        let v = match self.largest_sub_sum(&key) {
+            Some((part, flip)) => {
+                let pv = self.sums[&part];
+                let mut rest: Vec<Signed> = key
+                    .iter()
+                    .filter(|&&(o, n)| !part.iter().any(|&(p, m)| p == o && (m != n) == flip))
+                    .map(|&(op, neg)| Signed { op, neg })
+                    .collect();
+                rest.push(Signed {
+                    op: pv.op,
+                    neg: pv.neg ^ flip,
+                });
+                self.signed_sum(&rest)
+            }
+            None => self.plain_sum(items, Some(())),
+        };
+        self.register_sum(key, v);
+        v
+    }
+
+    /// The left fold of `items`; with `register`, each partial sum is recorded for reuse.
+    fn plain_sum(&mut self, items: &[Signed], register: Option<()>) -> Signed {
         let pos: Vec<Operand> = items.iter().filter(|s| !s.neg).map(|s| s.op).collect();
         let negs: Vec<Operand> = items.iter().filter(|s| s.neg).map(|s| s.op).collect();
+        let mut done: Terms = Vec::new();
+        let note = |l: &mut Self, done: &mut Terms, t: (Operand, bool), v: Signed| {
+            done.push(t);
+            if register.is_some() && done.len() >= 2 && done.len() < items.len().min(PREFIXES) {
+                let mut k = done.clone();
+                k.sort_by_key(|t| (operand_key(&t.0), t.1));
+                l.register_sum(k, v);
+            }
+        };
         if pos.is_empty() {
             let mut acc = negs[0];
+            done.push((acc, true));
             for &o in &negs[1..] {
                 acc = self.binary(Instr::Add(acc, o));
+                note(self, &mut done, (o, true), Signed { op: acc, neg: true });
             }
             return Signed { op: acc, neg: true };
         }
         let mut acc = pos[0];
+        done.push((acc, false));
         for &o in &pos[1..] {
             acc = self.binary(Instr::Add(acc, o));
+            note(
+                self,
+                &mut done,
+                (o, false),
+                Signed {
+                    op: acc,
+                    neg: false,
+                },
+            );
         }
         for &o in &negs {
             acc = self.binary(Instr::Sub(acc, o));
+            note(
+                self,
+                &mut done,
+                (o, true),
+                Signed {
+                    op: acc,
+                    neg: false,
+                },
+            );
         }
         Signed {
             op: acc,
             neg: false,
         }
+    }
+
+    fn register_sum(&mut self, key: Terms, v: Signed) {
+        if let Operand::Reg(_) = v.op {
+            let holds = if v.neg {
+                key.iter().map(|&(o, n)| (o, !n)).collect()
+            } else {
+                key.clone()
+            };
+            self.terms_of.entry(v.op).or_insert(holds);
+        }
+        let at = self.sum_list.len() as u32;
+        for &(o, _) in &key {
+            self.with_term.entry(o).or_default().push(at);
+        }
+        self.sum_list
+            .push((key.clone(), signature(key.iter().map(|t| &t.0))));
+        self.sums.insert(key, v);
+    }
+
+    /// The computed sum with the most terms that is among `key`'s terms, as computed or
+    /// negated (`true`), and not all of them.
+    fn largest_sub_sum(&self, key: &Terms) -> Option<(Terms, bool)> {
+        if key.len() <= 2 {
+            return None;
+        }
+        let mut best: Option<(usize, &Terms, bool)> = None;
+        let sig = signature(key.iter().map(|t| &t.0));
+        for &(o, _) in key {
+            let Some(list) = self.with_term.get(&o) else {
+                continue;
+            };
+            for &at in list.iter().rev().take(SUB_PRODUCT_CANDIDATES) {
+                let (part, psig) = &self.sum_list[at as usize];
+                if psig & !sig != 0 {
+                    continue;
+                }
+                let len = part.len();
+                if len < 2 || len >= key.len() || best.is_some_and(|b| b.0 >= len) {
+                    continue;
+                }
+                for flip in [false, true] {
+                    let inside = part.iter().all(|&(p, m)| {
+                        key.binary_search_by_key(&operand_key(&p), |t| operand_key(&t.0))
+                            .is_ok_and(|i| (m != key[i].1) == flip)
+                    });
+                    if inside {
+                        best = Some((len, part, flip));
+                        break;
+                    }
+                }
+            }
+        }
+        best.map(|b| (b.1.clone(), b.2))
     }
 
     fn lower(&mut self, id: Id) -> Signed {
@@ -411,7 +910,7 @@ impl Lowering<'_> {
                     if mag.is_one() {
                         items.push(inner);
                     } else {
-                        let m = self.binary(Instr::Mul(Operand::Const(mag), inner.op));
+                        let m = self.scaled(mag, inner.op);
                         items.push(Signed {
                             op: m,
                             neg: inner.neg,
@@ -425,14 +924,37 @@ impl Lowering<'_> {
                 }
             }
             Node::Mul(fs) => {
-                let mut num: Vec<Operand> = Vec::new();
+                let mut num: Mono = Vec::new();
                 let mut den: Vec<Operand> = Vec::new();
                 let mut neg = false;
                 for &(b, e) in fs.iter() {
+                    let bv = self.value[&b];
+                    if e.is_integer() && e.numer() > 0 {
+                        // Positive integer powers join the numerator's monomial, products
+                        // that are already registers with their own factors.
+                        let k = e.numer().unsigned_abs();
+                        if bv.neg && k % 2 == 1 {
+                            neg = !neg;
+                        }
+                        match self.mono_of.get(&bv.op) {
+                            Some(m) if m.len() <= REUSE_MAX_LEN => {
+                                num.extend(m.iter().map(|&(o, j)| (o, j * k)))
+                            }
+                            _ => num.push((bv.op, k)),
+                        }
+                        continue;
+                    }
                     let (op, is_den) = self.factor(b, e, &mut neg);
-                    if is_den { den.push(op) } else { num.push(op) }
+                    if is_den {
+                        den.push(op)
+                    } else {
+                        num.push((op, 1))
+                    }
                 }
-                let n = self.product(&num);
+                let n = (!num.is_empty()).then(|| {
+                    let m = normalized(num);
+                    self.mono(&m)
+                });
                 let d = self.product(&den);
                 let op = match (n, d) {
                     (Some(n), None) => n,
@@ -573,6 +1095,93 @@ mod tests {
         // x² (1), x⁴ = x²·x² (1), ·y (1), + (1)
         let p = Program::build(&g, &[e]);
         assert_eq!(p.ops(), 4);
+    }
+
+    #[test]
+    fn products_reuse_the_largest_product_computed() {
+        let mut g = Graph::new();
+        let [a, b, c, d] = ["a", "b", "c", "d"].map(|n| g.symbol(n));
+        let bcd = g.product(&[b, c, d]);
+        let abcd = g.product(&[a, b, c, d]);
+        // b·c (1), ·d (1), a·(b·c·d) (1)
+        let p = Program::build(&g, &[bcd, abcd]);
+        assert_eq!(p.ops(), 3);
+        // γ·x² and then γ·x⁴ = (γ·x²)·x²: x² (1), γ·x² (1), ·x² (1)
+        let x = g.symbol("x");
+        let x2 = g.powi(x, 2);
+        let gx2 = g.mul(a, x2);
+        let x4 = g.powi(x, 4);
+        let gx4 = g.mul(a, x4);
+        let p = Program::build(&g, &[gx2, gx4]);
+        assert_eq!(p.ops(), 3);
+        let v = p.eval(&|s| if g.sym_name(s) == "x" { 1.5 } else { 2.0 });
+        assert_eq!(v, vec![2.0 * 1.5 * 1.5, 2.0 * 1.5f64.powi(4)]);
+    }
+
+    #[test]
+    fn products_flattened_into_larger_ones_leave_no_dead_code() {
+        let mut g = Graph::new();
+        let [a, b, c] = ["a", "b", "c"].map(|n| g.symbol(n));
+        let ab = g.mul(a, b);
+        let abc = g.mul(ab, c);
+        let ac = g.mul(a, c);
+        // (a·c)·b, with a·b lowered as a node of the DAG but not used
+        let e = g.add(abc, ac);
+        let p = Program::build(&g, &[e]);
+        assert_eq!(p.ops(), p.instrs.len());
+        assert!(p.uses().iter().all(|&u| u > 0));
+    }
+
+    #[test]
+    fn sums_reuse_the_largest_sum_computed() {
+        let mut g = Graph::new();
+        let [a, b, c, d, e] = ["a", "b", "c", "d", "e"].map(|n| g.symbol(n));
+        let s1 = g.sum(&[a, b, c, d]);
+        let s2 = g.sum(&[a, b, c, d, e]);
+        // a + b + c + d (3), then (…) + e (1)
+        let p = Program::build(&g, &[s1, s2]);
+        assert_eq!(p.ops(), 4);
+        // e − a − b − c − d = e − (a + b + c + d) (1 more)
+        let m = Num::MINUS_ONE;
+        let s3 = g.add_terms(Num::ZERO, &[(a, m), (b, m), (c, m), (d, m), (e, Num::ONE)]);
+        let p = Program::build(&g, &[s1, s3]);
+        assert_eq!(p.ops(), 4);
+        let v = p.eval(&|s| (s.index() + 1) as f64);
+        assert_eq!(v, vec![10.0, -5.0]);
+    }
+
+    #[test]
+    fn a_negated_quotient_flips_its_sum_instead() {
+        let mut g = Graph::new();
+        let [a, b, c] = ["a", "b", "c"].map(|n| g.symbol(n));
+        let s = g.add_terms(Num::ZERO, &[(a, Num::ONE), (b, Num::MINUS_ONE)]);
+        let q = g.div(s, c);
+        let u = g.neg(q);
+        // (b − a)/c: 2 operations, no negation
+        let p = Program::build(&g, &[u]);
+        assert_eq!(p.ops(), 2);
+        let v = p.eval(&|s| (s.index() + 1) as f64);
+        assert_eq!(v, vec![(2.0 - 1.0) / 3.0]);
+        // With the sum read elsewhere too, the negation stays.
+        let p = Program::build(&g, &[u, s]);
+        assert_eq!(p.ops(), 3);
+        // −(a − b) = b − a
+        let ns = g.neg(s);
+        let p = Program::build(&g, &[ns]);
+        assert_eq!(p.ops(), 1);
+        assert_eq!(p.eval(&|s| (s.index() + 1) as f64), vec![1.0]);
+    }
+
+    #[test]
+    fn coefficients_join_products() {
+        let mut g = Graph::new();
+        let [x, y] = ["x", "y"].map(|n| g.symbol(n));
+        let x2 = g.scale(x, 2);
+        let xy = g.mul(x, y);
+        let xy2 = g.scale(xy, 2);
+        // 2·x (1), (2·x)·y (1)
+        let p = Program::build(&g, &[x2, xy2]);
+        assert_eq!(p.ops(), 2);
     }
 
     #[test]
