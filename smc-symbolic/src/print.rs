@@ -502,7 +502,17 @@ fn render(g: &Graph, id: Id, a: &Arena, text: &FxHashMap<Id, Ix>) -> Printed {
                 return f.printed(a);
             }
             let mut terms = Terms::default();
-            for (t, k) in ts.iter() {
+            // The graph orders terms by creation; a sum reads better from a positive term
+            // (`z₁ − yd₂`, not `−yd₂ + z₁`), so the first positive term leads when the first is
+            // negative.
+            let lead = match ts.first() {
+                Some((_, k)) if k.is_negative() => ts.iter().position(|(_, k)| !k.is_negative()),
+                _ => None,
+            };
+            let order = lead
+                .into_iter()
+                .chain((0..ts.len()).filter(move |&i| Some(i) != lead));
+            for (t, k) in order.map(|i| &ts[i]) {
                 let ti = text[t];
                 match (&a[ti].form, k.abs().is_one()) {
                     (Form::Terms(_), true) => terms.splice(a, ti, k.is_negative()),
