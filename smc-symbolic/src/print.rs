@@ -846,6 +846,19 @@ mod tests {
         assert!(text.contains("α₁ = −k1·z₁ − p1·x1²"), "{text}");
     }
 
+    /// A sum whose first term (in the graph's order) is negative reads from a positive one.
+    #[test]
+    fn a_sum_leads_with_a_positive_term() {
+        let mut g = Graph::new();
+        let gr = g.symbol("g");
+        let u = g.symbol("thrust");
+        let m = g.symbol("m");
+        let q = g.div(u, m);
+        let e = g.add_terms(Num::ZERO, &[(gr, Num::MINUS_ONE), (q, Num::ONE)]);
+        let text = definitions(&g, &[("der(w)".into(), e)]);
+        assert_eq!(text, "der(w) = thrust/m − g\n");
+    }
+
     /// A second name for a quantity reads as the first name, except for numbers and symbols,
     /// which read as themselves (two regressors that are both 0 are not aliases of each other).
     #[test]
