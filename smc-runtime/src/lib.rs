@@ -191,6 +191,17 @@
 //! `output(h1, h2, ..)` (one per input), `surface = linear | integral | terminal |
 //! nonsingular_terminal`, `float = f32`.
 //!
+//! `surface = integral` is integral sliding mode (Utkin & Shi 1996): with the linear surface
+//! `s₀` above and a nominal control `u₀` that makes `ṡ₀ = −λ s₀` on the model (`λ`: the
+//! public field `lambda`, `with_lambda`, default 1 s⁻¹), the sliding variable is
+//! `σ = s₀(x) − s₀(x(0)) + λ ∫₀ᵗ s₀ dτ`, zero at the first `step`: there is no reaching phase,
+//! and the reaching law acts on σ only against what the model misses (`u = u₀ + sign(b)·v(σ)`,
+//! or `v(σ)/b` normalized). `step` advances the integral by `λ·dt·s₀(x_k)` per sample (its
+//! `Linearization` has that offset as its internal state). `surface = terminal` (`s = ė +
+//! β|e|^γ sign e`, 0 < γ < 1) and `nonsingular_terminal` (`s = e + |ė|^γ sign(ė)/β`,
+//! 1 < γ < 2), with `c = [β]`, take `with_exponent`; they are for relative degree 2 and one
+//! input.
+//!
 //! The reaching scaling is required, there is no default: `reaching = input_units` (one input:
 //! `u = u_eq + sign(b)·v(s)`, the reaching law's gains in units of the input) or
 //! `reaching = normalized` (`u = u_eq + v(s)/b`, so `ṡ = v` on the model and the gains are in

@@ -48,7 +48,7 @@
 //! destabilises it; 10 kHz is fine, and designed weights make 1 kHz stable with margin:
 //!
 //! ```
-//! use smc_runtime::{Linearization, backstepping};
+//! use smc_runtime::backstepping;
 //! use smc_sim::sampled::{self, design};
 //!
 //! #[backstepping(

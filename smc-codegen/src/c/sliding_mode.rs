@@ -69,6 +69,7 @@ pub(super) fn write_invalid_gain(u: &mut Unit, law: &SmcLaw, rl: ReachingLaw, la
         }
         off += k;
     }
+    let hurwitz = !orders.is_empty();
     for k in orders {
         let (zero, one) = (u.t.lit(0.0), u.t.lit(1.0));
         let w = k + 2;
@@ -94,6 +95,12 @@ pub(super) fn write_invalid_gain(u: &mut Unit, law: &SmcLaw, rl: ReachingLaw, la
     }
     let (zero, one, two) = (u.t.lit(0.0), u.t.lit(1.0), u.t.lit(2.0));
     let mut what = format!("the surface coefficients c[0..{nc}] (index i + 1)");
+    if hurwitz {
+        what.push_str(
+            " (from order 3 they must also make the surface polynomial Hurwitz, by Routh–Hurwitz; \
+             if not, the index is that of the output's c[0])",
+        );
+    }
     match law.surface {
         Surface::Terminal | Surface::NonsingularTerminal => {
             let (lo, hi, range) = if law.surface == Surface::Terminal {

@@ -742,7 +742,7 @@ fn gain_checks(law: &SmcLaw, mm: usize) -> (TokenStream, String) {
                     return ::core::option::Option::Some(#first);
                 }
             });
-            hurwitz_doc = " (positive coefficients of order ≥ 3 must also make the polynomial                            Hurwitz, checked by Routh–Hurwitz; if not, the index is that of the                            output's c_0)"
+            hurwitz_doc = " (positive coefficients of order ≥ 3 must also make the polynomial Hurwitz, checked by Routh–Hurwitz; if not, the index is that of the output's c_0)"
                 .to_string();
         }
         off += cs.len();
@@ -807,7 +807,7 @@ fn gain_checks(law: &SmcLaw, mm: usize) -> (TokenStream, String) {
                 }
             },
             format!(
-                ", {}..={} the reaching laws `reaching[0..{mm}]` (a gain their                  `ReachingLaw::invalid_gain` names)",
+                ", {}..={} the reaching laws `reaching[0..{mm}]` (a gain their `ReachingLaw::invalid_gain` names)",
                 base + 1,
                 base + mm
             ),
@@ -818,7 +818,7 @@ fn gain_checks(law: &SmcLaw, mm: usize) -> (TokenStream, String) {
         _ => "surface coefficient",
     };
     let doc = format!(
-        " The certificate needs every {what} in `c` finite and positive{hurwitz_doc}, the          surface's parameter in its range and the reaching gains its reaching condition          assumes. `new` takes any values; the unchecked calls compute the formulas with them          (no certificate when a gain is not positive), while `equivalent_control_checked`          (surface parameters) and `step` (all) refuse them, `step` holding its output, with          `ControlError::InvalidGain {{ index }}`: index i (1-based) is `c[i − 1]`{param_doc}{reaching_doc}."
+        " The certificate needs every {what} in `c` finite and positive{hurwitz_doc}, the surface's parameter in its range and the reaching gains its reaching condition assumes. `new` takes any values; the unchecked calls compute the formulas with them (no certificate when a gain is not positive), while `equivalent_control_checked` (surface parameters) and `step` (all) refuse them, `step` holding its output, with `ControlError::InvalidGain {{ index }}`: index i (1-based) is `c[i − 1]`{param_doc}{reaching_doc}."
     );
     let methods = quote! {
         /// The first surface parameter the certificate cannot use (1-based, see `new`).
