@@ -15,8 +15,8 @@ use crate::{ControlError, Float};
 
 /// The 0-based position of the first entry of `params` that is not a finite positive number
 /// (zero, negative, NaN, ±∞), or `None`: the design-parameter test of the generated
-/// controllers' checked calls (see [`ControlError::InvalidGain`]). Two comparisons per entry,
-/// no allocation, never panics.
+/// controllers' checked calls (see [`ControlError::InvalidGain`]). One integer comparison per
+/// entry ([`Float::is_finite_positive`]), no allocation, never panics.
 #[inline]
 pub fn first_invalid_gain<F: Float>(params: &[F]) -> Option<usize> {
     // One branch on the good path; the search only when something is wrong.
@@ -35,12 +35,6 @@ pub fn first_invalid_gain<F: Float>(params: &[F]) -> Option<usize> {
 #[inline(never)]
 fn first_invalid_gain_cold<F: Float>(params: &[F]) -> Option<usize> {
     params.iter().position(|&p| !p.is_finite_positive())
-}
-
-/// `true` for a finite number greater than zero (NaN, ±∞, 0 and negatives are not).
-#[inline]
-pub fn finite_positive<F: Float>(p: F) -> bool {
-    p.is_finite_positive()
 }
 
 /// Outcome of the last step of a runtime block.
@@ -230,9 +224,9 @@ mod gain_tests {
     #[test]
     fn finite_positive_is_exactly_the_open_half_line() {
         for v in [f64::MIN_POSITIVE, 5e-324, 1.0, f64::MAX] {
-            assert!(finite_positive(v), "{v}");
+            assert!(v.is_finite_positive(), "{v}");
             let w = v as f32;
-            assert_eq!(finite_positive(w), w > 0.0 && w.is_finite(), "{v}");
+            assert_eq!(w.is_finite_positive(), w > 0.0 && w.is_finite(), "{v}");
         }
         for v in [
             0.0,
@@ -244,8 +238,8 @@ mod gain_tests {
             f64::INFINITY,
             f64::NEG_INFINITY,
         ] {
-            assert!(!finite_positive(v), "{v}");
-            assert!(!finite_positive(v as f32), "{v}");
+            assert!(!v.is_finite_positive(), "{v}");
+            assert!(!(v as f32).is_finite_positive(), "{v}");
         }
         assert_eq!(first_invalid_gain(&[1.0, 2.0, 0.0, f64::NAN]), Some(2));
         assert_eq!(first_invalid_gain(&[1.0f32, 2.0]), None);

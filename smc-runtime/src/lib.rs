@@ -327,7 +327,7 @@ pub mod surface;
 mod traits;
 pub mod zero_dynamics;
 
-pub use checked::{Checked, Status, finite_positive, first_invalid_gain};
+pub use checked::{Checked, Status, first_invalid_gain};
 pub use float::Float;
 pub use limits::InputLimit;
 pub use linearization::{Linearization, Linearized, Rates};

@@ -1,7 +1,7 @@
 //! First-order reaching laws without internal state: `v` depends on the current `s` only.
 
 use super::finite_output;
-use crate::checked::{Checked, Status, finite_positive};
+use crate::checked::{Checked, Status};
 use crate::{Float, ReachingLaw};
 
 /// The relay law `v = −k sign(s)` of classical sliding-mode control (Utkin 1977, IEEE TAC
@@ -250,28 +250,28 @@ impl<F: Float> PowerRate<F> {
 impl<F: Float> Sign<F> {
     /// `k` must be finite and positive.
     fn invalid(&self) -> Option<usize> {
-        (!finite_positive(self.k)).then_some(1)
+        (!self.k.is_finite_positive()).then_some(1)
     }
 }
 
 impl<F: Float> Saturation<F> {
     /// `k` must be finite and positive (`ε ≤ 0` is the documented relay).
     fn invalid(&self) -> Option<usize> {
-        (!finite_positive(self.k)).then_some(1)
+        (!self.k.is_finite_positive()).then_some(1)
     }
 }
 
 impl<F: Float> Tanh<F> {
     /// `k` must be finite and positive (`ε ≤ 0` is the documented relay).
     fn invalid(&self) -> Option<usize> {
-        (!finite_positive(self.k)).then_some(1)
+        (!self.k.is_finite_positive()).then_some(1)
     }
 }
 
 impl<F: Float> ConstantProportional<F> {
     /// `k` finite and positive (it dominates the disturbance), `q` finite and ≥ 0.
     fn invalid(&self) -> Option<usize> {
-        if !finite_positive(self.k) {
+        if !self.k.is_finite_positive() {
             Some(1)
         } else if !(self.q >= F::ZERO && self.q < F::INFINITY) {
             Some(2)
@@ -284,9 +284,9 @@ impl<F: Float> ConstantProportional<F> {
 impl<F: Float> PowerRate<F> {
     /// `k` and `a` finite and positive.
     fn invalid(&self) -> Option<usize> {
-        if !finite_positive(self.k) {
+        if !self.k.is_finite_positive() {
             Some(1)
-        } else if !finite_positive(self.a) {
+        } else if !self.a.is_finite_positive() {
             Some(2)
         } else {
             None

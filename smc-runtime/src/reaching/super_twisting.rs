@@ -1,7 +1,7 @@
 //! The super-twisting algorithm (Levant 1993), discretised explicitly and implicitly.
 
 use super::finite_output;
-use crate::checked::{Checked, Status, finite_positive, valid_step};
+use crate::checked::{Checked, Status, valid_step};
 use crate::{Float, ReachingLaw};
 
 /// The super-twisting algorithm of Levant, "Sliding order and sliding accuracy in sliding mode
@@ -58,9 +58,9 @@ impl<F: Float> SuperTwisting<F> {
 
 impl<F: Float> ReachingLaw<F> for SuperTwisting<F> {
     fn invalid_gain(&self) -> Option<usize> {
-        if !finite_positive(self.alpha) {
+        if !self.alpha.is_finite_positive() {
             Some(1)
-        } else if !finite_positive(self.beta) {
+        } else if !self.beta.is_finite_positive() {
             Some(2)
         } else {
             None
@@ -202,9 +202,9 @@ impl<F: Float> SuperTwistingImplicit<F> {
 
 impl<F: Float> ReachingLaw<F> for SuperTwistingImplicit<F> {
     fn invalid_gain(&self) -> Option<usize> {
-        if !finite_positive(self.alpha) {
+        if !self.alpha.is_finite_positive() {
             Some(1)
-        } else if !finite_positive(self.beta) {
+        } else if !self.beta.is_finite_positive() {
             Some(2)
         } else {
             None

@@ -1,7 +1,7 @@
 //! The twisting algorithm, a second-order sliding-mode law for relative degree two.
 
 use super::finite_output;
-use crate::checked::{Checked, Status, finite_positive, valid_step};
+use crate::checked::{Checked, Status, valid_step};
 use crate::{Float, ReachingLaw};
 
 /// The twisting algorithm (Levant 1993, Int. J. Control 58(6); Shtessel, Edwards, Fridman & Levant,
@@ -52,9 +52,9 @@ impl<F: Float> Twisting<F> {
 impl<F: Float> ReachingLaw<F> for Twisting<F> {
     /// `r₁ > r₂ > 0`, both finite: `r₁` is reported when it is not above `r₂`.
     fn invalid_gain(&self) -> Option<usize> {
-        if !finite_positive(self.r2) {
+        if !self.r2.is_finite_positive() {
             Some(2)
-        } else if !(finite_positive(self.r1) && self.r1 > self.r2) {
+        } else if !(self.r1.is_finite_positive() && self.r1 > self.r2) {
             Some(1)
         } else {
             None
