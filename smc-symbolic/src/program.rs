@@ -499,6 +499,12 @@ impl Lowering<'_> {
         }
         let from = self.p.instrs.len();
         let o = self.materialize(id);
+        self.count_reads_from(from);
+        o
+    }
+
+    /// Adds the reads of the instructions from `from` on (pushed while outputs are added).
+    fn count_reads_from(&mut self, from: usize) {
         self.reads.resize(self.p.instrs.len(), 0);
         for i in from..self.p.instrs.len() {
             for x in self.p.instrs[i].operands() {
@@ -507,7 +513,6 @@ impl Lowering<'_> {
                 }
             }
         }
-        o
     }
 
     fn flipped_quotient(&mut self, r: usize) -> Option<Operand> {
@@ -574,14 +579,7 @@ impl Lowering<'_> {
             (false, Some(d)) if div => Some(self.binary(Instr::Div(s.op, d))),
             (false, Some(d)) => Some(self.binary(Instr::Mul(s.op, d))),
         };
-        self.reads.resize(self.p.instrs.len(), 0);
-        for i in from..self.p.instrs.len() {
-            for x in self.p.instrs[i].operands() {
-                if let Operand::Reg(q) = x {
-                    self.reads[q as usize] += 1;
-                }
-            }
-        }
+        self.count_reads_from(from);
         o
     }
 
