@@ -2,7 +2,7 @@
 //! `smc_cli`, a small driver (`main` reading commands on stdin, answering on stdout, values
 //! as shortest round-trip decimals) is generated from the export's `Api`, both are compiled
 //! with the system C compiler (`$CC` or `cc`) at `-O2` with `-std=c99 -Wall -Wextra -Werror
-//! -pedantic -Wdouble-promotion`, and the process is spoken to line by line. Without a C compiler every test using
+//! -pedantic -Wdouble-promotion -Wfloat-equal`, and the process is spoken to line by line. Without a C compiler every test using
 //! it prints why and returns.
 #![allow(dead_code)]
 
@@ -42,6 +42,7 @@ pub const CFLAGS: &[&str] = &[
     "-Werror",
     "-pedantic",
     "-Wdouble-promotion",
+    "-Wfloat-equal",
 ];
 
 /// A plant file's text from `examples/plants/`.

@@ -534,10 +534,11 @@ static inline $T $P_clamp_to($T x, $T lo, $T hi)
 
 ",
         Piece::SignedPow => "\
-/* Float::signed_pow: |x|^a sign(x), 0 at 0. */
+/* Float::signed_pow: |x|^a sign(x), 0 at ±0 (x ≥ 0 && x ≤ 0 is x == 0 without -Wfloat-equal;
+ * NaN stays NaN). */
 static inline $T $P_signed_pow($T x, $T a)
 {
-    if (x == L(0.0)) {
+    if (x >= L(0.0) && x <= L(0.0)) {
         return L(0.0);
     }
     return @pow(@fabs(x), a) * $P_sign(x);
@@ -1108,7 +1109,7 @@ static inline $T $P_eliminate_{m}(const $T b[{m}][{m}], $T x[{m}])
         }}
         pivot = a[k][k];
         det *= pivot;
-        if (pivot == L(0.0) || !isfinite(pivot)) {{
+        if (!(@fabs(pivot) > L(0.0)) || !isfinite(pivot)) {{
             return L(0.0);
         }}
         for (i = k + 1; i < {m}; i++) {{

@@ -359,7 +359,14 @@ pub(crate) fn write(
     // Pieces of the step.
     let zero = u.t.lit(0.0);
     let ueq = if law.terminal_origin.is_some() {
-        format!("(out[3] == {zero} && out[4] == {zero}) ? out[5] : out[1]")
+        // e = ė = 0 (the terminal surface's origin), written `v >= 0 && v <= 0` for `v == 0`:
+        // the same for every value and NaN, and clean under `-Wfloat-equal`.
+        let is_zero = |v: &str| format!("{v} >= {zero} && {v} <= {zero}");
+        format!(
+            "({} && {}) ? out[5] : out[1]",
+            is_zero("out[3]"),
+            is_zero("out[4]")
+        )
     } else {
         "out[1]".to_string()
     };
