@@ -2841,6 +2841,120 @@ fn link_adaptive_steps_agree() {
 }
 
 #[backstepping(
+    state(theta, omega, i),
+    input(v),
+    unknown(b, mgl),
+    der(theta) = omega,
+    der(omega) = (kt * i - b * omega - mgl * theta.sin()) / j,
+    der(i) = (v - r * i - ke * omega) / l_ind,
+    float = f32,
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct LinkAdaptive32 {
+    pub j: f32,
+    pub b: f32,
+    pub kt: f32,
+    pub ke: f32,
+    pub r: f32,
+    pub l_ind: f32,
+    pub mgl: f32,
+}
+
+/// The `float = f32` export of tour F's link against the `float = f32` Rust controller: the
+/// same straight-line program in single precision on both sides, so they differ only where
+/// the C library's `sinf`/`cosf` and the Rust's differ in the last bit. Pointwise (θ̂ set the
+/// same, inside and on the faces of the box), then a run of `step`s with the projection
+/// active, θ̂ carried by each side.
+#[test]
+fn link_adaptive_f32_agrees() {
+    let text = plant_file("link_adaptive")
+        .replace("LinkAdaptive(", "LinkAdaptive32(")
+        .replace("unknown(b, mgl),", "unknown(b, mgl),\n    float = f32,");
+    let Some(mut c) = CPlant::build("link_adaptive32", &text) else {
+        return;
+    };
+    type T = LinkAdaptive32Backstepping;
+    same_plant(&c, T::DERIVATION, T::OPS);
+    let p = LinkAdaptive::tour();
+    let p32 = LinkAdaptive32 {
+        j: p.j as f32,
+        b: p.b as f32,
+        kt: p.kt as f32,
+        ke: p.ke as f32,
+        r: p.r as f32,
+        l_ind: p.l_ind as f32,
+        mgl: p.mgl as f32,
+    };
+    c.params(&widen([
+        p32.j, p32.b, p32.kt, p32.ke, p32.r, p32.l_ind, p32.mgl,
+    ]));
+    let (k32, g32) = (f32s(LINK_GAINS), f32s(LINK_GAMMA));
+    for (i, k) in widen(k32).iter().enumerate() {
+        c.gain(&format!("k[{i}]"), *k);
+    }
+    for (j, g) in widen(g32).iter().enumerate() {
+        c.gain(&format!("gamma[{j}]"), *g);
+    }
+    c.init();
+    let mut ctrl = T::new(p32, k32, g32);
+    assert_eq!(
+        c.theta_hat(),
+        widen(ctrl.theta_hat),
+        "init starts at the params"
+    );
+    let lo = [0.5 * p32.b, 0.5 * p32.mgl];
+    let hi = [1.5 * p32.b, 1.5 * p32.mgl];
+    ctrl.set_bounds(lo, hi);
+    c.set_bounds(&widen(lo), &widen(hi));
+    let mut a = Agreement::default();
+    let mut rng = Rng::new(13);
+    for _ in 0..POINTS {
+        let th = f32s(estimate(&mut rng, widen(lo), widen(hi), true));
+        ctrl.theta_hat = th;
+        c.set_theta_hat(&widen(th));
+        let (x, yd) = link_points(&mut rng);
+        let (x32, yd32) = (f32s(x), f32s(yd));
+        let (xw, ydw) = (widen(x32), widen(yd32));
+        a.value(
+            "control (f32)",
+            c.control(&xw, &ydw, 0.0),
+            f64::from(ctrl.control(&x32, &yd32)),
+        );
+        let rate = ctrl.adaptation(&x32, &yd32);
+        for (cv, rv) in c.adaptation(&xw, &ydw).iter().zip(rate) {
+            a.value("adaptation (f32)", *cv, f64::from(rv));
+        }
+        let (k, uc) = c.control_checked(&xw, &ydw, 0.0);
+        let r = ctrl.control_checked(&x32, &yd32).map(f64::from);
+        a.code("control_checked (f32)", k, code(r));
+        if let Ok(ur) = r {
+            a.value("control_checked (f32)", uc, ur);
+        }
+    }
+    // A run: θ̂ starts at the params on both sides and each advances its own.
+    ctrl.reset();
+    c.reset();
+    let mut on_face = 0;
+    for _ in 0..POINTS {
+        let (x, yd) = link_points(&mut rng);
+        let (x32, yd32) = (f32s(x), f32s(yd));
+        let u = ctrl.step(&x32, &yd32, 1e-3);
+        let (uc, fc) = c.step(&widen(x32), &widen(yd32), 1e-3);
+        a.code("step (f32)", fc, fault_code(ctrl.fault()));
+        a.value("step (f32)", uc, f64::from(u));
+        for (cv, rv) in c.theta_hat().iter().zip(ctrl.theta_hat) {
+            a.value("theta_hat (f32)", *cv, f64::from(rv));
+        }
+        on_face += (0..2)
+            .filter(|&j| ctrl.theta_hat[j] == lo[j] || ctrl.theta_hat[j] == hi[j])
+            .count();
+    }
+    eprintln!("link, f32 steps: θ̂ on a face {on_face} times in {POINTS} steps");
+    assert!(on_face > 100, "the projection was exercised: {on_face}");
+    a.check("link, adaptive, f32", 16.0 * f64::from(f32::EPSILON));
+}
+
+#[backstepping(
     state(x1, x2, x3),
     input(u),
     unknown(a, c, d),
