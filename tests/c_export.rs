@@ -639,12 +639,11 @@ fn link_analytic_agrees() {
         analytic_point!(a, c, ctrl, x, yd);
     }
     a.check("link, analytic, weights [1, 4, 0.25]", F64_REL);
-    // The C weights are plain members (the Rust with_weights refuses such weights, so its
-    // controller never has them): weight c_i is design parameter n + i.
+    // Weight c_i is design parameter n + i on both sides.
     let (x, yd) = link_points(&mut rng);
     let mut a = Agreement::default();
-    let refused = invalid_parameter(&mut a, &mut c, "weights[1]", 4.0, &x, &yd, 0.0, &mut |_| {
-        -100 - 5
+    let refused = invalid_parameter(&mut a, &mut c, "weights[1]", 4.0, &x, &yd, 0.0, &mut |v| {
+        code(ctrl.with_weights([1.0, v, 0.25]).control_checked(&x, &yd))
     });
     assert_eq!(refused, INVALID.len());
     let refused = invalid_parameter(

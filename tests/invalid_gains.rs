@@ -67,16 +67,34 @@ fn analytic_backstepping_refuses_every_invalid_gain() {
 }
 
 #[test]
-fn analytic_backstepping_weights_are_checked_and_with_weights_refuses_bad_ones() {
+fn analytic_backstepping_weights_are_checked_and_refused_as_design_parameters_n_plus_i() {
     let c = MagLev2Backstepping::new(P, [20.0, 30.0]).with_weights([1.0, 4.0]);
     assert_eq!(c.weights(), [1.0, 4.0]);
     assert!(c.control_checked(&X, &YD).is_ok());
     for bad in BAD {
-        // with_weights keeps the previous (valid) weights, so the controller stays certified.
-        let c = c.with_weights([bad, 1.0]);
-        assert_eq!(c.weights(), [1.0, 4.0]);
-        assert!(c.control_checked(&X, &YD).is_ok());
+        // Kept as given (no silent fallback), refused by the checked call and by step.
+        for (at, weights) in [(0, [bad, 1.0]), (1, [1.0, bad])] {
+            let mut c = c.with_weights(weights);
+            assert_eq!(c.weights()[at].to_bits(), bad.to_bits());
+            assert_eq!(c.control_checked(&X, &YD), invalid(2 + at + 1));
+            assert_eq!(
+                c.step(&X, &YD, 1e-3),
+                0.0,
+                "held output before any good sample"
+            );
+            assert_eq!(
+                c.fault(),
+                Some(ControlError::InvalidGain { index: 2 + at + 1 })
+            );
+        }
+        // A gain is reported before a weight.
+        let mut both = c.with_weights([bad, 1.0]);
+        both.gains[1] = bad;
+        assert_eq!(both.control_checked(&X, &YD), invalid(2));
     }
+    // Valid weights again: certified again.
+    let c = c.with_weights([f64::NAN, 1.0]).with_weights([2.0, 3.0]);
+    assert_eq!(c.control_checked(&X, &YD), Ok(c.control(&X, &YD)));
 }
 
 #[test]

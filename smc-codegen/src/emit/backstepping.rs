@@ -204,6 +204,14 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
         &bad,
         &quote!(return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #bad + 1 });),
     );
+    // The weights c_i of V are design parameters n + i (as in the C export).
+    let weight_test = super::gain_test(
+        &quote!(self.weights),
+        n,
+        &bad,
+        &quote!(return ::core::result::Result::Err(::smc_runtime::ControlError::InvalidGain { index: #nn + #bad + 1 });),
+    );
+    let gain_test = quote!(#gain_test #weight_test);
     let yd_ty = quote!(&[#f; #n1]);
 
     let impls = super::trait_impls(&quote!(), &quote!(#ctrl), n, n + 1, m.float, &f);
@@ -257,8 +265,8 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
             /// certificate when a gain is not positive), while [`Self::control_checked`] and
             /// [`Self::step`] refuse them with
             /// [`ControlError::InvalidGain { index }`](::smc_runtime::ControlError), index i
-            /// (1-based) for `gains[i − 1]` = k_i. (The weights c_i, design parameters n + i,
-            /// need the same, but [`Self::with_weights`] refuses others, so they always hold.)
+            /// (1-based) for `gains[i − 1]` = k_i, and index n + i for a weight c_i of
+            /// [`Self::with_weights`].
             #[must_use]
             #[inline]
             pub const fn new(plant: #plant, gains: [#f; #nn]) -> Self {
@@ -270,17 +278,13 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
             /// V̇ = −Σ c_i k_i z_i² exactly (checked symbolically for all weights when the
             /// macro ran). The error system ż_i = −k_i z_i + g_i z_{i+1} − (c_{i−1}/c_i) g_{i−1} z_{i−1}
             /// has off-diagonal products −(c_i/c_{i+1}) g_i², so weights with c_{i+1}/c_i ≫ g_i²
-            /// put its poles near −k_i however large the plant's g_i are. Weights that are not
-            /// all finite and positive are ignored (the controller is returned unchanged).
+            /// put its poles near −k_i however large the plant's g_i are. The certificate
+            /// needs every c_i finite and positive: others are kept as given, and
+            /// [`Self::control_checked`] and [`Self::step`] refuse them with
+            /// [`ControlError::InvalidGain { index: n + i }`](::smc_runtime::ControlError)
+            /// (as they refuse a gain k_i with index i).
             #[must_use]
             pub fn with_weights(mut self, c: [#f; #nn]) -> Self {
-                let mut ok = true;
-                for v in c.iter() {
-                    ok &= v.is_finite() && *v > 0.0;
-                }
-                if !ok {
-                    return self;
-                }
                 let mut ratios = [1.0; #nm1];
                 for (r, pair) in ratios.iter_mut().zip(c.windows(2)) {
                     if let [prev, this] = pair {
@@ -312,9 +316,9 @@ pub fn expand(m: &mut Model, p: &StrictFeedback, law: &Law) -> TokenStream {
                 #c_out
             }
 
-            /// [`Self::control`], or why it cannot be computed: a gain k_i that is not finite
-            /// and positive ([`ControlError::InvalidGain`](::smc_runtime::ControlError) with
-            /// index i; checked first), non-finite `x` or `yd` (`NonFiniteInput`), an input gain
+            /// [`Self::control`], or why it cannot be computed: a gain k_i or weight c_i that
+            /// is not finite and positive ([`ControlError::InvalidGain`](::smc_runtime::ControlError)
+            /// with index i, n + i; checked first), non-finite `x` or `yd` (`NonFiniteInput`), an input gain
             /// with |g_i(x)| ≤ [`min_gain`](Self::min_gain) (`SingularGain { index: i }`), or
             /// a result that overflowed (`NonFiniteOutput`).
             #[inline]
