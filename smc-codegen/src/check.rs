@@ -114,7 +114,7 @@ fn occurrence(m: &Model, i: usize, s: Sym) -> Span {
 /// The names the messages give the drift and the input gain of `f + g·x_{i+1}`: `f` and `g`,
 /// unless the plant itself uses those names (then `f₀`, `g₀`), so that `f + g·f` never reads
 /// as the plant's own symbols.
-fn placeholders(m: &Model) -> (&'static str, &'static str) {
+pub(crate) fn placeholders(m: &Model) -> (&'static str, &'static str) {
     let used = |name: &str| {
         m.states
             .iter()

@@ -401,8 +401,12 @@ pub fn linear_parametrization(
     let smp = check::sampler(m);
     let theta: Vec<Sym> = m.unknowns.iter().map(|u| u.sym).collect();
     let names: Vec<String> = m.unknowns.iter().map(|u| u.ident.to_string()).collect();
-    let accepted = "unknown parameters must enter linearly and never in an input gain: \
-                    der(x_i) = f_i + φ_i·θ + g_i·x_{i+1} with f_i, φ_i, g_i free of the unknowns";
+    // The drift and gain are `f₀`, `g₀` when the plant has its own `f` or `g`.
+    let (fd, gd) = check::placeholders(m);
+    let accepted = format!(
+        "unknown parameters must enter linearly and never in an input gain: \
+         der(x_i) = {fd}_i + φ_i·θ + {gd}_i·x_{{i+1}} with {fd}_i, φ_i, {gd}_i free of the unknowns"
+    );
     let mut ok = true;
     let mut phi = vec![Vec::with_capacity(theta.len()); n];
     let mut enters = vec![false; theta.len()];
@@ -424,12 +428,12 @@ pub fn linear_parametrization(
             if in_gain {
                 let how = if i + 1 < n {
                     format!(
-                        "multiplies {next} (it is in the gain g of `der({state}) = f + g·{}`)",
+                        "multiplies {next} (it is in the gain {gd} of `der({state}) = {fd} + {gd}·{}`)",
                         m.states[i + 1].ident
                     )
                 } else {
                     format!(
-                        "is in the input gain of the last state (the coefficient g of {next} in `der({state}) = f + g·{}`)",
+                        "is in the input gain of the last state (the coefficient {gd} of {next} in `der({state}) = {fd} + {gd}·{}`)",
                         m.inputs[0].ident
                     )
                 };
