@@ -197,6 +197,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
     );
     let (lo, hi, gk, res) = (local("lo"), local("hi"), local("gk"), local("res"));
     let (apply, settled, next) = (local("apply"), local("settled"), local("next"));
+    let evaluated = local("evaluated");
     let eps = quote!(<#f>::EPSILON);
     let bind_common = quote! {
         let #gains = &self.gains;
@@ -372,19 +373,26 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
                 (#l_u, [#(#l_rate),*], [#(#l_tau),*])
             }
 
-            /// The effective adaptation gains: γ, with the components frozen by the
-            /// projection set to 0.
+            /// Which components of θ̂ are on a face of the box, `None` when none is (always
+            /// without bounds).
             #[doc(hidden)]
-            fn __smc_gamma(&self, #x: #x_ty, #yd: #yd_ty) -> #p_ty {
+            #[inline]
+            fn __smc_on_faces(&self) -> ::core::option::Option<[bool; #pp]> {
                 let mut #on = [false; #pp];
                 let mut #any = false;
                 for #j in 0..#pp {
                     #on[#j] = self.theta_hat[#j] >= self.upper[#j] || self.theta_hat[#j] <= self.lower[#j];
                     #any |= #on[#j];
                 }
-                if !#any {
-                    return self.gamma;
-                }
+                if #any { ::core::option::Option::Some(#on) } else { ::core::option::Option::None }
+            }
+
+            /// The projection for the components `on` a face, given the law at γ (`first`):
+            /// the effective adaptation gains (γ with the frozen components at 0) and the law
+            /// evaluated at them — the last evaluation of the search when it was for the final
+            /// set, so that the law is not evaluated once more for the result.
+            #[doc(hidden)]
+            fn __smc_freeze(&self, #x: #x_ty, #yd: #yd_ty, #on: &[bool; #pp], first: (#f, #p_ty, #p_ty)) -> (#p_ty, (#f, #p_ty, #p_ty)) {
                 // Points out of the box: on the upper bound moving up, or on the lower moving down.
                 let #out = |#j: usize, #tau: &#p_ty| -> bool {
                     let #v = self.gamma[#j] * #tau[#j];
@@ -401,22 +409,25 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
                     }
                     #gamma
                 };
-                let (_, _, #tau) = self.__smc_law(#x, #yd, &self.gamma);
                 let mut #frozen = [false; #pp];
                 for #j in 0..#pp {
-                    #frozen[#j] = #on[#j] && #out(#j, &#tau);
+                    #frozen[#j] = #on[#j] && #out(#j, &first.2);
                 }
                 if !#frozen.iter().any(|#v| *#v) {
-                    return self.gamma;
+                    return (self.gamma, first);
                 }
+                // The set the law in `#res` was evaluated for.
+                let mut #res = first;
+                let mut #evaluated = [false; #pp];
                 // 1. The frozen set is the set of components on a face whose update, with the
                 //    law evaluated for that set, points out: iterate to that fixed point.
                 let mut #settled = false;
                 for _ in 0..#pp {
-                    let (_, _, #tau) = self.__smc_law(#x, #yd, &#apply(&#frozen));
+                    #res = self.__smc_law(#x, #yd, &#apply(&#frozen));
+                    #evaluated = #frozen;
                     let mut #next = [false; #pp];
                     for #j in 0..#pp {
-                        #next[#j] = #on[#j] && #out(#j, &#tau);
+                        #next[#j] = #on[#j] && #out(#j, &#res.2);
                     }
                     if #next == #frozen {
                         #settled = true;
@@ -426,13 +437,14 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
                 }
                 // 2. Without a fixed point, keep only frozen components that still point out
                 //    (what V̇ ≤ −Σ k z² needs; `step` clamps the others). Each pass unfreezes at
-                //    least one component, so P passes end on a set that was evaluated.
+                //    least one component or ends the search.
                 if !#settled {
                     for _ in 0..#pp {
-                        let (_, _, #tau) = self.__smc_law(#x, #yd, &#apply(&#frozen));
+                        #res = self.__smc_law(#x, #yd, &#apply(&#frozen));
+                        #evaluated = #frozen;
                         let mut #changed = false;
                         for #j in 0..#pp {
-                            if #frozen[#j] && !#out(#j, &#tau) {
+                            if #frozen[#j] && !#out(#j, &#res.2) {
                                 #frozen[#j] = false;
                                 #changed = true;
                             }
@@ -442,7 +454,35 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
                         }
                     }
                 }
-                #apply(&#frozen)
+                let #gamma = #apply(&#frozen);
+                if #evaluated != #frozen {
+                    #res = self.__smc_law(#x, #yd, &#gamma);
+                }
+                (#gamma, #res)
+            }
+
+            /// The effective adaptation gains: γ, with the components frozen by the
+            /// projection set to 0.
+            #[doc(hidden)]
+            #[inline]
+            fn __smc_gamma(&self, #x: #x_ty, #yd: #yd_ty) -> #p_ty {
+                match self.__smc_on_faces() {
+                    ::core::option::Option::None => self.gamma,
+                    ::core::option::Option::Some(#on) => {
+                        self.__smc_freeze(#x, #yd, &#on, self.__smc_law(#x, #yd, &self.gamma)).0
+                    }
+                }
+            }
+
+            /// The law (u, θ̂̇, τ_n) at the effective adaptation gains of the projection.
+            #[doc(hidden)]
+            #[inline]
+            fn __smc_projected(&self, #x: #x_ty, #yd: #yd_ty) -> (#f, #p_ty, #p_ty) {
+                let first = self.__smc_law(#x, #yd, &self.gamma);
+                match self.__smc_on_faces() {
+                    ::core::option::Option::None => first,
+                    ::core::option::Option::Some(#on) => self.__smc_freeze(#x, #yd, &#on, first).1,
+                }
             }
 
             /// The control `u = α_n(x, yd, θ̂)` at the current estimate.
@@ -453,8 +493,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             #[inline]
             #[must_use]
             pub fn control(&self, #x: #x_ty, #yd: #yd_ty) -> #f {
-                let #gamma = self.__smc_gamma(#x, #yd);
-                self.__smc_law(#x, #yd, &#gamma).0
+                self.__smc_projected(#x, #yd).0
             }
 
             /// The update law θ̂̇ = Γτ_n(x, yd, θ̂) at the current estimate (with the projection's
@@ -462,8 +501,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             #[inline]
             #[must_use]
             pub fn adaptation(&self, #x: #x_ty, #yd: #yd_ty) -> #p_ty {
-                let #gamma = self.__smc_gamma(#x, #yd);
-                self.__smc_law(#x, #yd, &#gamma).1
+                self.__smc_projected(#x, #yd).1
             }
 
             /// [`Self::control`] and [`Self::adaptation`] together, or why they cannot be
@@ -475,8 +513,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             #[inline]
             pub fn law_checked(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<(#f, #p_ty), ::smc_runtime::ControlError> {
                 #check_inputs
-                let #gamma = self.__smc_gamma(#x, #yd);
-                let #res = self.__smc_law(#x, #yd, &#gamma);
+                let #res = self.__smc_projected(#x, #yd);
                 let mut #finite = #res.0.is_finite();
                 for #v in #res.1.iter() {
                     #finite &= #v.is_finite();
@@ -593,8 +630,13 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             #[must_use]
             #[inline]
             pub fn lyapunov_dot(&self, #x: #x_ty, #yd: #yd_ty, #u: #f, #theta: &#p_ty) -> #f {
-                let #gamma = &self.__smc_gamma(#x, #yd);
-                let #rate = &self.__smc_law(#x, #yd, #gamma).1;
+                let (#gamma, (_, #rate, _)) = match self.__smc_on_faces() {
+                    ::core::option::Option::None => (self.gamma, self.__smc_law(#x, #yd, &self.gamma)),
+                    ::core::option::Option::Some(#on) => {
+                        self.__smc_freeze(#x, #yd, &#on, self.__smc_law(#x, #yd, &self.gamma))
+                    }
+                };
+                let (#gamma, #rate) = (&#gamma, &#rate);
                 let #weight = &self.gamma;
                 #bind_common
                 #ld_stmts
