@@ -188,6 +188,41 @@ pub(crate) fn write(u: &mut Unit, m: &Model, lp: &LinearlyParametrized, law: &Ad
         "/* The effective gains: γ with the frozen components at 0. */\n{frozen_gamma}\n"
     ));
     let xyd = format!("{}, {}", u.x_decl(), u.yd_decl());
+    let projected = u.function(
+        &format!(
+            "static inline void {pre}_projected_law(const {pre}_state *st, {}, {xyd}, {ty} gamma[{np}], {ty} out[{k}])",
+            u.pg_decl()
+        ),
+        &["st", "p", "g", "x", "yd", "gamma", "out"],
+        &format!(
+            "    int on[{np}];\n    int frozen[{np}];\n    int next[{np}];\n    int evaluated[{np}];\n    \
+             int any = 0;\n    int settled = 0;\n    int same;\n    int changed;\n    int it;\n    int j;\n    \
+             for (j = 0; j < {np}; j++) {{\n        gamma[j] = g->gamma[j];\n        \
+             on[j] = st->theta_hat[j] >= st->upper[j] || st->theta_hat[j] <= st->lower[j];\n        any |= on[j];\n    }}\n    \
+             {pre}_eval_law(p, g, st->theta_hat, g->gamma, x, yd, out);\n    \
+             if (!any) {{\n        return;\n    }}\n    any = 0;\n    \
+             for (j = 0; j < {np}; j++) {{\n        frozen[j] = on[j] && {pre}_points_out(st, g, j, out[{tau0} + j]);\n        any |= frozen[j];\n        evaluated[j] = 0;\n    }}\n    \
+             if (!any) {{\n        return;\n    }}\n    \
+             /* 1. The frozen set is the set of components on a face whose update, with the law\n     *    evaluated for that set, points out: iterate to that fixed point. */\n    \
+             for (it = 0; it < {np}; it++) {{\n        {pre}_frozen_gamma(g, frozen, gamma);\n        \
+             {pre}_eval_law(p, g, st->theta_hat, gamma, x, yd, out);\n        same = 1;\n        \
+             for (j = 0; j < {np}; j++) {{\n            evaluated[j] = frozen[j];\n            next[j] = on[j] && {pre}_points_out(st, g, j, out[{tau0} + j]);\n            same &= next[j] == frozen[j];\n        }}\n        \
+             if (same) {{\n            settled = 1;\n            break;\n        }}\n        \
+             for (j = 0; j < {np}; j++) {{\n            frozen[j] = next[j];\n        }}\n    }}\n    \
+             /* 2. Without a fixed point, keep only frozen components that still point out; each\n     *    pass unfreezes at least one or ends the search. */\n    \
+             if (!settled) {{\n        for (it = 0; it < {np}; it++) {{\n            {pre}_frozen_gamma(g, frozen, gamma);\n            \
+             {pre}_eval_law(p, g, st->theta_hat, gamma, x, yd, out);\n            changed = 0;\n            \
+             for (j = 0; j < {np}; j++) {{\n                evaluated[j] = frozen[j];\n                if (frozen[j] && !{pre}_points_out(st, g, j, out[{tau0} + j])) {{\n                    frozen[j] = 0;\n                    changed = 1;\n                }}\n            }}\n            \
+             if (!changed) {{\n                break;\n            }}\n        }}\n    }}\n    \
+             {pre}_frozen_gamma(g, frozen, gamma);\n    same = 1;\n    \
+             for (j = 0; j < {np}; j++) {{\n        same &= evaluated[j] == frozen[j];\n    }}\n    \
+             /* out holds the law of the last set evaluated: once more only if that is not the final one. */\n    \
+             if (!same) {{\n        {pre}_eval_law(p, g, st->theta_hat, gamma, x, yd, out);\n    }}\n"
+        ),
+    );
+    u.body.push_str(&format!(
+        "/* The projection (the Rust __smc_freeze): the effective adaptation gains, γ with the\n * components the projection freezes at 0 (γ itself inside the box or without one), and in\n * out the law evaluated at them. */\n{projected}\n"
+    ));
     let effective = u.function(
         &format!(
             "static inline void {pre}_effective_gamma(const {pre}_state *st, {}, {xyd}, {ty} gamma[{np}])",
@@ -195,30 +230,14 @@ pub(crate) fn write(u: &mut Unit, m: &Model, lp: &LinearlyParametrized, law: &Ad
         ),
         &["st", "p", "g", "x", "yd", "gamma"],
         &format!(
-            "    {ty} out[{k}];\n    int on[{np}];\n    int frozen[{np}];\n    int next[{np}];\n    \
-             int any = 0;\n    int settled = 0;\n    int same;\n    int changed;\n    int it;\n    int j;\n    \
+            "    {ty} out[{k}];\n    int any = 0;\n    int j;\n    \
              for (j = 0; j < {np}; j++) {{\n        gamma[j] = g->gamma[j];\n        \
-             on[j] = st->theta_hat[j] >= st->upper[j] || st->theta_hat[j] <= st->lower[j];\n        any |= on[j];\n    }}\n    \
-             if (!any) {{\n        return;\n    }}\n    \
-             {pre}_eval_law(p, g, st->theta_hat, g->gamma, x, yd, out);\n    any = 0;\n    \
-             for (j = 0; j < {np}; j++) {{\n        frozen[j] = on[j] && {pre}_points_out(st, g, j, out[{tau0} + j]);\n        any |= frozen[j];\n    }}\n    \
-             if (!any) {{\n        return;\n    }}\n    \
-             /* 1. The frozen set is the set of components on a face whose update, with the law\n     *    evaluated for that set, points out: iterate to that fixed point. */\n    \
-             for (it = 0; it < {np}; it++) {{\n        {pre}_frozen_gamma(g, frozen, gamma);\n        \
-             {pre}_eval_law(p, g, st->theta_hat, gamma, x, yd, out);\n        same = 1;\n        \
-             for (j = 0; j < {np}; j++) {{\n            next[j] = on[j] && {pre}_points_out(st, g, j, out[{tau0} + j]);\n            same &= next[j] == frozen[j];\n        }}\n        \
-             if (same) {{\n            settled = 1;\n            break;\n        }}\n        \
-             for (j = 0; j < {np}; j++) {{\n            frozen[j] = next[j];\n        }}\n    }}\n    \
-             /* 2. Without a fixed point, keep only frozen components that still point out; each\n     *    pass unfreezes at least one, so P passes end on a set that was evaluated. */\n    \
-             if (!settled) {{\n        for (it = 0; it < {np}; it++) {{\n            {pre}_frozen_gamma(g, frozen, gamma);\n            \
-             {pre}_eval_law(p, g, st->theta_hat, gamma, x, yd, out);\n            changed = 0;\n            \
-             for (j = 0; j < {np}; j++) {{\n                if (frozen[j] && !{pre}_points_out(st, g, j, out[{tau0} + j])) {{\n                    frozen[j] = 0;\n                    changed = 1;\n                }}\n            }}\n            \
-             if (!changed) {{\n                break;\n            }}\n        }}\n    }}\n    \
-             {pre}_frozen_gamma(g, frozen, gamma);\n"
+             any |= st->theta_hat[j] >= st->upper[j] || st->theta_hat[j] <= st->lower[j];\n    }}\n    \
+             if (any) {{\n        {pre}_projected_law(st, p, g, x, yd, gamma, out);\n    }}\n"
         ),
     );
     u.body.push_str(&format!(
-        "/* The effective adaptation gains (the Rust __smc_gamma): γ, with the components the\n * projection freezes at 0. Inside the box (or without one) γ itself. */\n{effective}\n"
+        "/* The effective adaptation gains alone (the Rust __smc_gamma): the law is evaluated only\n * when a component is on a face. */\n{effective}\n"
     ));
     let clamp = u.function(
         &format!("static inline {ty} {pre}_clamp_estimate({ty} th, {ty} lo, {ty} hi)"),
@@ -283,8 +302,7 @@ pub(crate) fn write(u: &mut Unit, m: &Model, lp: &LinearlyParametrized, law: &Ad
     let st_common = format!("const {pre}_state *st, {}, {xyd}", u.pg_decl());
     let a = ["st", "p", "g", "x", "yd"];
     let law_now = format!(
-        "    {ty} gamma[{np}];\n    {ty} out[{k}];\n    {pre}_effective_gamma(st, p, g, x, yd, gamma);\n    \
-         {pre}_eval_law(p, g, st->theta_hat, gamma, x, yd, out);\n"
+        "    {ty} gamma[{np}];\n    {ty} out[{k}];\n    {pre}_projected_law(st, p, g, x, yd, gamma, out);\n"
     );
     u.public(
         "The control u = α_n(x, yd, θ̂) at the current estimate. Where an input gain g_i(x)\n\
@@ -341,7 +359,7 @@ pub(crate) fn write(u: &mut Unit, m: &Model, lp: &LinearlyParametrized, law: &Ad
             "    {ty} gamma[{np}];\n    {ty} out[{k}];\n    int j;\n    \
              const int ge = {pre}_invalid_gain(g);\n    if (ge != {up}_OK) {{\n        return ge;\n    }}\n    \
              if (!({finite})) {{\n        return {up}_NON_FINITE_INPUT;\n    }}\n{gain_checks}    \
-             {pre}_effective_gamma(st, p, g, x, yd, gamma);\n    {pre}_eval_law(p, g, st->theta_hat, gamma, x, yd, out);\n    \
+             {pre}_projected_law(st, p, g, x, yd, gamma, out);\n    \
              if (!({finite_out})) {{\n        return {up}_NON_FINITE_OUTPUT;\n    }}\n    \
              *u = out[0];\n{copy_rate}    return {up}_OK;\n",
             finite = all_finite(&inputs),
@@ -405,7 +423,7 @@ pub(crate) fn write(u: &mut Unit, m: &Model, lp: &LinearlyParametrized, law: &Ad
         &["st", "p", "g", "x", "yd", "u", "theta"],
         &format!(
             "    {ty} gamma[{np}];\n    {ty} law[{k}];\n    {ty} rate[{np}];\n    {ty} out[1];\n    int j;\n    \
-             {pre}_effective_gamma(st, p, g, x, yd, gamma);\n    {pre}_eval_law(p, g, st->theta_hat, gamma, x, yd, law);\n    \
+             {pre}_projected_law(st, p, g, x, yd, gamma, law);\n    \
              for (j = 0; j < {np}; j++) {{\n        rate[j] = law[1 + j];\n    }}\n    \
              {pre}_eval_lyapunov_dot(p, g, st->theta_hat, gamma, x, yd, u, theta, rate, out);\n    return out[0];\n"
         ),
