@@ -68,6 +68,11 @@ pub struct Graph {
     pub(crate) diff_memo: FxHashMap<(Id, Sym), Id>,
 }
 
+/// How many factors [`Graph::flat_factors`] visits before it gives up (a product nested
+/// deeper or wider than any a plant writes; the simplifications that need the flattening are
+/// then not tried).
+const FLAT_FACTORS_MAX: usize = 512;
+
 impl Graph {
     /// An empty graph.
     pub fn new() -> Graph {
@@ -369,13 +374,15 @@ impl Graph {
             return None;
         }
         // Most sums share nothing: the first two terms decide that cheaply.
-        let first = self.flat_factors(terms[0].0);
-        let second = self.flat_factors(terms[1].0);
+        let first = self.flat_factors(terms[0].0)?;
+        let second = self.flat_factors(terms[1].0)?;
         if !first.iter().any(|f| second.iter().any(|g| g.0 == f.0)) {
             return None;
         }
         let mut flat = vec![first, second];
-        flat.extend(terms[2..].iter().map(|t| self.flat_factors(t.0)));
+        for t in &terms[2..] {
+            flat.push(self.flat_factors(t.0)?);
+        }
         let mut common: Vec<(Id, Rat)> = Vec::new();
         for &(b, e) in &flat[0] {
             if !e.is_integer() {
@@ -443,7 +450,7 @@ impl Graph {
         }
         let keys: Vec<(usize, Vec<(Id, Rat)>)> = candidates
             .iter()
-            .map(|&i| (i, self.flat_factors(terms[i].0)))
+            .filter_map(|&i| self.flat_factors(terms[i].0).map(|f| (i, f)))
             .collect();
         let mut changed = false;
         for a in 0..keys.len() {
@@ -461,11 +468,20 @@ impl Graph {
         }
     }
 
-    /// The factors of a product with nested integer-power products multiplied out, sorted.
-    fn flat_factors(&self, p: Id) -> Vec<(Id, Rat)> {
+    /// The factors of a product with nested integer-power products multiplied out, sorted;
+    /// `None` when that visits more than [`FLAT_FACTORS_MAX`] factors. The callers only look
+    /// for simplifications (common factors, like terms), which such products forgo: flattening
+    /// them every time is what made a nested chain quadratic (each adjoint of a 5000-deep
+    /// `sin` chain is a product nested one level deeper than the last).
+    fn flat_factors(&self, p: Id) -> Option<Vec<(Id, Rat)>> {
         let mut out: Vec<(Id, Rat)> = Vec::new();
         let mut stack = vec![(p, Rat::ONE)];
+        let mut visited = 0usize;
         while let Some((q, e)) = stack.pop() {
+            visited += 1;
+            if visited > FLAT_FACTORS_MAX {
+                return None;
+            }
             match self.node(q) {
                 Node::Mul(fs) if e.is_integer() => {
                     for &(b, x) in fs.iter() {
@@ -479,7 +495,7 @@ impl Graph {
             }
         }
         merge_exponents(&mut out);
-        out
+        Some(out)
     }
 
     /// `k·S·sin²a + k·S·cos²a → k·S` for terms that differ only by those factors.
@@ -978,6 +994,49 @@ fn merge_exponents(v: &mut Vec<(Id, Rat)>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Products nested deeper than `FLAT_FACTORS_MAX` are not searched for common factors
+    /// (that search made a 5000-deep chain's gradient quadratic), and sums of them keep their
+    /// value; shallow ones still share their denominator.
+    #[test]
+    fn deep_products_are_not_flattened_for_common_factors() {
+        let mut g = Graph::new();
+        let x = g.symbol("x");
+        let y = g.symbol("y");
+        let xs = g.as_sym(x).unwrap();
+        let ys = g.as_sym(y).unwrap();
+        // p_k = cos(x + k)·p_{k−1}, each level a product nested in the next.
+        let mut p = y;
+        for k in 0..(2 * FLAT_FACTORS_MAX) {
+            let xk = g.add_terms(Num::from(k as i64), &[(x, Num::ONE)]);
+            let c = g.cos(xk);
+            p = g.mul(c, p);
+        }
+        assert!(g.flat_factors(p).is_none());
+        let a = g.mul(p, x);
+        let b = g.mul(p, y);
+        let s = g.add(a, b);
+        let env = |v: Sym| {
+            if v == xs {
+                0.3
+            } else if v == ys {
+                0.7
+            } else {
+                0.0
+            }
+        };
+        let want = g.eval(p, &env) * (0.3 + 0.7);
+        assert!((g.eval(s, &env) - want).abs() <= 1e-12 * want.abs().max(1e-300));
+        // Shallow: (x/y + 1/y) = (x + 1)/y, one division.
+        let inv = g.powi(y, -1);
+        let t1 = g.mul(x, inv);
+        let s2 = g.add(t1, inv);
+        let Node::Mul(fs) = g.node(s2) else {
+            panic!("a shared denominator is factored out: {:?}", g.node(s2))
+        };
+        assert!(fs.iter().any(|&(b, e)| b == y && e == Rat::MINUS_ONE));
+        assert!(g.flat_factors(s2).is_some());
+    }
 
     #[test]
     fn hash_consing_shares_equal_expressions() {
