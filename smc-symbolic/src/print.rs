@@ -137,28 +137,87 @@ impl Rope {
 /// A product as lists of factors, so products nest without parentheses
 /// (`a·(b/c) → a·b/c`); each factor's text already binds at least as tightly as
 /// [`FACTOR_MIN`]. The lists keep the order factors were met in; the text lists them by
-/// [`Kind`] (a stable sort, so a product spliced into another sorts as part of it).
+/// [`Kind`] (a stable sort, so a product spliced into another sorts as part of it). A
+/// spliced product is referred to, not copied (as a sum splices a sum): a chain of k nested
+/// products costs O(k) to print, not O(k²).
 #[derive(Clone, Debug, Default)]
 struct Factors {
-    num: Vec<(Kind, Rope)>,
-    den: Vec<(Kind, Rope)>,
+    num: Vec<Factor>,
+    den: Vec<Factor>,
+    /// How many factors each list holds with the spliced ones expanded, and the sum of their
+    /// lengths.
+    num_count: usize,
+    num_len: usize,
+    den_count: usize,
+    den_len: usize,
+}
+
+/// One entry of a [`Factors`] list.
+#[derive(Clone, Debug)]
+enum Factor {
+    Own(Kind, Rope),
+    /// The numerator (`false`) or denominator (`true`) list of the unnamed product `Ix`.
+    Splice(Ix, bool),
 }
 
 impl Factors {
+    /// Appends a factor to the numerator (`den = false`) or the denominator.
+    fn push(&mut self, den: bool, kind: Kind, r: Rope) {
+        if den {
+            self.den_count += 1;
+            self.den_len += r.len;
+            self.den.push(Factor::Own(kind, r));
+        } else {
+            self.num_count += 1;
+            self.num_len += r.len;
+            self.num.push(Factor::Own(kind, r));
+        }
+    }
+
+    /// Splices the factors of the product `at` (its numerator into the denominator and the
+    /// other way round when `flip`, for a product that divides).
+    fn splice(&mut self, a: &Arena, at: Ix, flip: bool) {
+        let Form::Factors(inner) = &a[at].form else {
+            unreachable!("only products are spliced")
+        };
+        for (from_den, count, len) in [
+            (false, inner.num_count, inner.num_len),
+            (true, inner.den_count, inner.den_len),
+        ] {
+            if count == 0 {
+                continue;
+            }
+            if from_den ^ flip {
+                self.den_count += count;
+                self.den_len += len;
+                self.den.push(Factor::Splice(at, from_den));
+            } else {
+                self.num_count += count;
+                self.num_len += len;
+                self.num.push(Factor::Splice(at, from_den));
+            }
+        }
+    }
+
     /// The length of [`Factors::text`]: `n`, `n/d` or `n/(d·…)`, factors joined by `·`.
     fn len(&self, _a: &Arena) -> usize {
-        let list = |v: &[(Kind, Rope)]| {
-            v.iter().map(|f| f.1.len).sum::<usize>() + v.len().saturating_sub(1)
-        };
-        let n = if self.num.is_empty() {
+        let n = if self.num_count == 0 {
             1
         } else {
-            list(&self.num)
+            self.num_len + self.num_count - 1
         };
-        match self.den.len() {
+        match self.den_count {
             0 => n,
-            1 => n + 1 + self.den[0].1.len,
-            _ => n + 3 + list(&self.den),
+            1 => n + 1 + self.den_len,
+            k => n + 3 + self.den_len + k - 1,
+        }
+    }
+
+    /// The one literal a product of one own numerator factor is (a number's text).
+    fn single_lit(&self) -> Option<&str> {
+        match (self.den.as_slice(), self.num.as_slice()) {
+            ([], [Factor::Own(_, r)]) => r.as_lit(),
+            _ => None,
         }
     }
 
@@ -340,30 +399,30 @@ fn write<'a>(a: &'a [Printed], start: Task<'a>, out: &mut String) {
                 }
             }
             Task::Factors(f) => {
-                let sorted = |v: &'a [(Kind, Rope)]| {
-                    let mut v: Vec<&'a (Kind, Rope)> = v.iter().collect();
+                let sorted = |v: &'a [Factor]| {
+                    let mut v = expanded(a, v);
                     v.sort_by_key(|f| f.0);
                     v
                 };
-                let join = |list: &mut Vec<Task<'a>>, v: Vec<&'a (Kind, Rope)>| {
+                let join = |list: &mut Vec<Task<'a>>, v: Vec<(Kind, &'a Rope)>| {
                     for (j, f) in v.into_iter().enumerate() {
                         if j > 0 {
                             list.push(Task::Str("·"));
                         }
-                        list.push(Task::Rope(&f.1));
+                        list.push(Task::Rope(f.1));
                     }
                 };
                 list.clear();
-                if f.num.is_empty() {
+                if f.num_count == 0 {
                     list.push(Task::Str("1"));
                 } else {
                     join(&mut list, sorted(&f.num));
                 }
-                match f.den.len() {
+                match f.den_count {
                     0 => {}
                     1 => {
                         list.push(Task::Str("/"));
-                        list.push(Task::Rope(&f.den[0].1));
+                        join(&mut list, sorted(&f.den));
                     }
                     _ => {
                         list.push(Task::Str("/("));
@@ -375,6 +434,32 @@ fn write<'a>(a: &'a [Printed], start: Task<'a>, out: &mut String) {
             }
         }
     }
+}
+
+/// The factors of a [`Factors`] list in order, spliced products expanded (without recursion:
+/// products nest as deep as the DAG).
+fn expanded<'a>(a: &'a [Printed], items: &'a [Factor]) -> Vec<(Kind, &'a Rope)> {
+    let mut out = Vec::new();
+    let mut stack: Vec<core::slice::Iter<'a, Factor>> = vec![items.iter()];
+    while let Some(top) = stack.last_mut() {
+        match top.next() {
+            None => {
+                stack.pop();
+            }
+            Some(Factor::Own(k, r)) => out.push((*k, r)),
+            Some(Factor::Splice(at, den)) => {
+                let Form::Factors(inner) = &a[*at].form else {
+                    unreachable!("only products are spliced")
+                };
+                stack.push(if *den {
+                    inner.den.iter()
+                } else {
+                    inner.num.iter()
+                });
+            }
+        }
+    }
+    out
 }
 
 /// The text of the form `i`.
@@ -423,19 +508,19 @@ fn decimal_text(n: i64, d: i64) -> String {
 /// A magnitude `|n|` as factors (`p` over `q` for a fraction), or one atom.
 fn magnitude(n: Num) -> Factors {
     let mut f = Factors::default();
-    let lit = |s: String| (Kind::Number, Rope::lit(s));
+    let mut lit = |den: bool, s: String| f.push(den, Kind::Number, Rope::lit(s));
     match n.abs() {
-        Num::Rat(r) if r.is_integer() => f.num.push(lit(r.numer().to_string())),
+        Num::Rat(r) if r.is_integer() => lit(false, r.numer().to_string()),
         Num::Rat(r) if decimal_denominator(r.denom()) => {
-            f.num.push(lit(decimal_text(r.numer(), r.denom())))
+            lit(false, decimal_text(r.numer(), r.denom()));
         }
         Num::Rat(r) => {
             if r.numer() != 1 {
-                f.num.push(lit(r.numer().to_string()));
+                lit(false, r.numer().to_string());
             }
-            f.den.push(lit(r.denom().to_string()));
+            lit(true, r.denom().to_string());
         }
-        Num::F64(x) => f.num.push(lit(float_text(x))),
+        Num::F64(x) => lit(false, float_text(x)),
     }
     f
 }
@@ -454,8 +539,8 @@ fn float_text(x: f64) -> String {
 
 fn number(n: Num) -> Printed {
     let mag = magnitude(n);
-    let body = if mag.den.is_empty() && mag.num.len() == 1 {
-        Printed::atom(mag.num[0].1.as_lit().unwrap_or_default().to_string())
+    let body = if let Some(text) = mag.single_lit() {
+        Printed::atom(text.to_string())
     } else {
         mag.printed(&Vec::new())
     };
@@ -471,15 +556,12 @@ fn number(n: Num) -> Printed {
 /// `|k|·t` as factors, splicing the factors of an unnamed product `t`.
 fn scaled(a: &Arena, k: Num, t: Ix) -> Factors {
     let mut f = magnitude(k);
-    if f.den.is_empty() && f.num.len() == 1 && f.num[0].1.as_lit() == Some("1") {
-        f.num.clear();
+    if f.single_lit() == Some("1") {
+        f = Factors::default();
     }
     match &a[t].form {
-        Form::Factors(tf) => {
-            f.num.extend(tf.num.iter().cloned());
-            f.den.extend(tf.den.iter().cloned());
-        }
-        _ => f.num.push((Kind::Other, at(a, t, FACTOR_MIN))),
+        Form::Factors(_) => f.splice(a, t, false),
+        _ => f.push(false, Kind::Other, at(a, t, FACTOR_MIN)),
     }
     f
 }
@@ -541,18 +623,15 @@ fn render(g: &Graph, id: Id, a: &Arena, text: &FxHashMap<Id, Ix>) -> Printed {
                     Kind::Other
                 };
                 let mag = Rat::new(e.numer().abs(), e.denom()).unwrap_or(*e);
-                let (num, den, min) = if e.numer() < 0 {
-                    (&mut f.den, &mut f.num, DIVISOR_MIN)
+                let (divides, min) = if e.numer() < 0 {
+                    (true, DIVISOR_MIN)
                 } else {
-                    (&mut f.num, &mut f.den, FACTOR_MIN)
+                    (false, FACTOR_MIN)
                 };
                 if mag.is_one() {
                     match &a[bi].form {
-                        Form::Factors(bf) => {
-                            num.extend(bf.num.iter().cloned());
-                            den.extend(bf.den.iter().cloned());
-                        }
-                        _ => num.push((kind, at(a, bi, min))),
+                        Form::Factors(_) => f.splice(a, bi, divides),
+                        _ => f.push(divides, kind, at(a, bi, min)),
                     }
                     continue;
                 }
@@ -574,9 +653,9 @@ fn render(g: &Graph, id: Id, a: &Arena, text: &FxHashMap<Id, Ix>) -> Printed {
                     p.push(at(a, bi, BASE_MIN));
                     p.push_lit(&format!("^({mag})"));
                 }
-                num.push((Kind::Other, p));
+                f.push(divides, Kind::Other, p);
             }
-            if f.den.is_empty() && f.num.len() == 1 {
+            if f.den_count == 0 && f.num_count == 1 {
                 // One factor: a power (x², √x) binds as a power.
                 let single_power = fs.len() == 1 && !fs[0].1.is_one();
                 let len = f.len(a);
