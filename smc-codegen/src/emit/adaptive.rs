@@ -197,7 +197,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
     );
     let (lo, hi, gk, res) = (local("lo"), local("hi"), local("gk"), local("res"));
     let (apply, settled, next) = (local("apply"), local("settled"), local("next"));
-    let evaluated = local("evaluated");
+    let (evaluated, first) = (local("evaluated"), local("first"));
     let eps = quote!(<#f>::EPSILON);
     let bind_common = quote! {
         let #gains = &self.gains;
@@ -392,7 +392,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             /// evaluated at them — the last evaluation of the search when it was for the final
             /// set, so that the law is not evaluated once more for the result.
             #[doc(hidden)]
-            fn __smc_freeze(&self, #x: #x_ty, #yd: #yd_ty, #on: &[bool; #pp], first: (#f, #p_ty, #p_ty)) -> (#p_ty, (#f, #p_ty, #p_ty)) {
+            fn __smc_freeze(&self, #x: #x_ty, #yd: #yd_ty, #on: &[bool; #pp], #first: (#f, #p_ty, #p_ty)) -> (#p_ty, (#f, #p_ty, #p_ty)) {
                 // Points out of the box: on the upper bound moving up, or on the lower moving down.
                 let #out = |#j: usize, #tau: &#p_ty| -> bool {
                     let #v = self.gamma[#j] * #tau[#j];
@@ -411,13 +411,13 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
                 };
                 let mut #frozen = [false; #pp];
                 for #j in 0..#pp {
-                    #frozen[#j] = #on[#j] && #out(#j, &first.2);
+                    #frozen[#j] = #on[#j] && #out(#j, &#first.2);
                 }
                 if !#frozen.iter().any(|#v| *#v) {
-                    return (self.gamma, first);
+                    return (self.gamma, #first);
                 }
                 // The set the law in `#res` was evaluated for.
-                let mut #res = first;
+                let mut #res = #first;
                 let mut #evaluated = [false; #pp];
                 // 1. The frozen set is the set of components on a face whose update, with the
                 //    law evaluated for that set, points out: iterate to that fixed point.
@@ -478,10 +478,10 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             #[doc(hidden)]
             #[inline]
             fn __smc_projected(&self, #x: #x_ty, #yd: #yd_ty) -> (#f, #p_ty, #p_ty) {
-                let first = self.__smc_law(#x, #yd, &self.gamma);
+                let #first = self.__smc_law(#x, #yd, &self.gamma);
                 match self.__smc_on_faces() {
-                    ::core::option::Option::None => first,
-                    ::core::option::Option::Some(#on) => self.__smc_freeze(#x, #yd, &#on, first).1,
+                    ::core::option::Option::None => #first,
+                    ::core::option::Option::Some(#on) => self.__smc_freeze(#x, #yd, &#on, #first).1,
                 }
             }
 
