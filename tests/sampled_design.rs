@@ -33,13 +33,19 @@ fn unit_weights_are_the_canonical_law() {
         let yd = [0.0; 5].map(|_| r.next().unwrap());
         assert_eq!(a.control(&x, &yd), b.control(&x, &yd));
     }
-    // Non-positive or non-finite weights are refused.
+    // Non-positive or non-finite weights are kept and refused by the checked call, weight
+    // c_2 being design parameter n + 2 = 6.
     for bad in [
         [1.0, 0.0, 1.0, 1.0],
         [1.0, -2.0, 1.0, 1.0],
         [1.0, f64::NAN, 1.0, 1.0],
     ] {
-        assert_eq!(a.with_weights(bad).weights(), [1.0; 4]);
+        let c = a.with_weights(bad);
+        assert_eq!(c.weights().map(f64::to_bits), bad.map(f64::to_bits));
+        assert_eq!(
+            c.control_checked(&[0.1; 4], &[0.0; 5]),
+            Err(smc_runtime::ControlError::InvalidGain { index: 6 })
+        );
     }
 }
 
