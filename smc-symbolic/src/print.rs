@@ -780,6 +780,7 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
     let mut text: FxHashMap<Id, Ix> = FxHashMap::default();
     let mut named: FxHashMap<Id, String> = FxHashMap::default();
     let mut aux = 0;
+    let mut helper_of: FxHashMap<String, String> = FxHashMap::default();
     let mut out = String::new();
     // Nodes met by an earlier root's walk (all printed by now, so in `text`).
     let mut seen = vec![false; g.len()];
@@ -799,20 +800,29 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
             arena.push(body);
             let bi = arena.len() - 1;
             if dep != *id && !is_root.contains(&dep) && shared && arena[bi].len > INLINE_LIMIT {
-                aux += 1;
-                let h = format!("{base}{}", subscript(aux));
-                let _ = write!(out, "{h} = ");
-                write(&arena, Task::Form(&arena[bi]), &mut out);
-                out.push('\n');
+                // Two nodes that print the same are the same function (the text is what is
+                // read): the second reads as the first's name instead of a second definition.
+                let mut body_text = String::with_capacity(arena[bi].len);
+                write(&arena, Task::Form(&arena[bi]), &mut body_text);
+                let h = match helper_of.get(&body_text) {
+                    Some(h) => h.clone(),
+                    None => {
+                        aux += 1;
+                        let h = format!("{base}{}", subscript(aux));
+                        let _ = writeln!(out, "{h} = {body_text}");
+                        helper_of.insert(body_text, h.clone());
+                        h
+                    }
+                };
                 arena.push(Printed::atom(h));
                 text.insert(dep, arena.len() - 1);
             } else {
                 text.insert(dep, bi);
             }
         }
-        let _ = write!(out, "{name} = ");
-        write(&arena, Task::Form(&arena[text[id]]), &mut out);
-        out.push('\n');
+        let mut body_text = String::with_capacity(arena[text[id]].len);
+        write(&arena, Task::Form(&arena[text[id]]), &mut body_text);
+        let _ = writeln!(out, "{name} = {body_text}");
         named.insert(*id, name.clone());
         // A named plain symbol or number keeps reading as itself (`y = theta`, then
         // `theta − yd₀`, not `y − yd₀`). The forms built so far keep the quantity's text.
@@ -822,6 +832,10 @@ pub fn definitions(g: &Graph, roots: &[(String, Id)]) -> String {
             } else {
                 name.clone()
             };
+            // A later helper that prints the same reads as this name.
+            helper_of
+                .entry(body_text)
+                .or_insert_with(|| reference.clone());
             arena.push(Printed::atom(reference));
             text.insert(*id, arena.len() - 1);
         }

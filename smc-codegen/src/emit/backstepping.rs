@@ -22,6 +22,51 @@ pub(crate) fn readable(g: &mut Graph, e: Id) -> Id {
     if len(g, flat) < len(g, e) { flat } else { e }
 }
 
+/// The forms of α_i and α̇_i (0-based `i < n − 1`) the text prints: α_i with x_{i+1} set to
+/// 0 (the law's DAG reads `x_{i+1} − z_{i+1}`, in which x_{i+1} cancels only on paper, so
+/// `α₁ = iq − …` would seem to depend on the next state), and α̇_i as the Lie derivative of
+/// that form along the model with the reference shifted (`yd_j → yd_{j+1}`), free of the
+/// `ẋ_{i+1} − ż_{i+1}` that cancels in the law's. Either falls back to the law's node where
+/// it cannot be formed (α̇ through a discontinuous function) or is not smaller to print.
+pub(crate) fn virtual_control_forms(m: &mut Model, law: &Law, i: usize) -> (Id, Id) {
+    let g = &mut m.graph;
+    let next = g.sym_node(m.states[i + 1].sym);
+    let zero = g.zero();
+    let mut map = smc_symbolic::FxHashMap::default();
+    map.insert(next, zero);
+    let alpha = g.substitute(law.alpha[i], &map);
+    let alpha = readable(g, alpha);
+    let mut field = smc_symbolic::VectorField::new(smc_symbolic::Rate::Zero);
+    for (x, &d) in m.states.iter().zip(&m.der) {
+        field.set_expr(x.sym, d);
+    }
+    for w in law.yd.windows(2) {
+        let next = g.sym_node(w[1]);
+        field.set_expr(w[0], next);
+    }
+    if let Some(&last) = law.yd.last() {
+        field.set(last, smc_symbolic::Rate::Unknown);
+    }
+    for u in &m.inputs {
+        field.set(u.sym, smc_symbolic::Rate::Unknown);
+    }
+    let fallback = readable(g, law.alpha_dot[i]);
+    let alpha_dot = match smc_symbolic::Lie::new(field).apply(g, alpha) {
+        Ok(d) => {
+            let d = readable(g, d);
+            let len = |g: &Graph, x: Id| smc_symbolic::inline(g, x).chars().count();
+            let small = smc_symbolic::has_at_most_nodes(g, d, 256);
+            if small && len(g, d) <= len(g, fallback).max(1) * 2 {
+                d
+            } else {
+                fallback
+            }
+        }
+        Err(_) => fallback,
+    };
+    (alpha, alpha_dot)
+}
+
 /// Readable derivation text: `z_i`, `α_i`, `α̇_i`, u (under the input's name), V and V̇
 /// along the model under u, as definitions that `smc_symbolic::math` reads back. Each α is
 /// printed in the shorter of its computed form and its form with sums flattened (`w − z2`
@@ -45,16 +90,16 @@ pub fn derivation(m: &mut Model, law: &Law) -> String {
              (w_i·g_(i−1)·z_(i−1)); unit weights give the canonical law\n",
         );
     }
+    let forms: Vec<(Id, Id)> = (0..n.saturating_sub(1))
+        .map(|i| virtual_control_forms(m, law, i))
+        .collect();
     let g = &mut m.graph;
     let mut roots: Vec<(String, Id)> = Vec::new();
     for i in 0..n {
         roots.push((format!("z{}", subscript(i + 1)), law.z[i]));
         if i + 1 < n {
-            roots.push((format!("α{}", subscript(i + 1)), readable(g, law.alpha[i])));
-            roots.push((
-                format!("α̇{}", subscript(i + 1)),
-                readable(g, law.alpha_dot[i]),
-            ));
+            roots.push((format!("α{}", subscript(i + 1)), forms[i].0));
+            roots.push((format!("α̇{}", subscript(i + 1)), forms[i].1));
         }
     }
     roots.push((uname, law.u));
