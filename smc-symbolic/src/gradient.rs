@@ -18,6 +18,18 @@ impl Graph {
     /// chain rule; only the order in which it is applied differs): a discontinuous function
     /// whose argument depends on a symbol of `wrt` is an error, one that does not is not.
     pub fn gradient(&mut self, e: Id, wrt: &[Sym]) -> Result<Vec<Id>, DiffError> {
+        Ok(self.gradient_and_adjoints(e, wrt, &[])?.0)
+    }
+
+    /// [`Graph::gradient`], and the adjoints `∂e/∂v` of the inner nodes `inner` of `e`'s DAG
+    /// (each taken as a variable of its own, its every occurrence counted; zero where `v` is
+    /// not in the DAG or depends on no symbol of `wrt`).
+    pub fn gradient_and_adjoints(
+        &mut self,
+        e: Id,
+        wrt: &[Sym],
+        inner: &[Id],
+    ) -> Result<(Vec<Id>, Vec<Id>), DiffError> {
         let order = self.reachable(&[e]);
         // Nodes that depend on a symbol of `wrt`: only their adjoints are needed.
         let mut active: FxHashMap<Id, ()> = FxHashMap::default();
@@ -92,13 +104,18 @@ impl Graph {
                 }
             }
         }
-        Ok(wrt
+        let grad = wrt
             .iter()
             .map(|&s| {
                 let sn = self.sym_node(s);
                 adjoint.get(&sn).copied().unwrap_or_else(|| self.zero())
             })
-            .collect())
+            .collect();
+        let inner = inner
+            .iter()
+            .map(|v| adjoint.get(v).copied().unwrap_or_else(|| self.zero()))
+            .collect();
+        Ok((grad, inner))
     }
 }
 

@@ -167,13 +167,14 @@ pub fn derive(
     let mut tau: Vec<Vec<Id>> = Vec::with_capacity(n);
     let mut sigma: Vec<Id> = vec![g.zero(); np];
     let mut u = g.zero();
+    let mut prev_gx: Vec<Id> = Vec::new();
     for i in 0..n {
         let zi = z[i];
         // z_{i+1} (0-based i) depends on x_1..x_{i+1}, yd_0..yd_i and θ̂.
         let mut wrt: Vec<Sym> = p.x[..=i].to_vec();
         wrt.extend(&s.yd[..=i]);
         wrt.extend(&s.theta_hat);
-        let grad = g.gradient(zi, &wrt)?;
+        let (grad, prev_adj) = g.gradient_and_adjoints(zi, &wrt, &prev_gx)?;
         let (gx, rest) = grad.split_at(i + 1);
         let (gy, ci) = rest.split_at(i + 1);
         let wi: Vec<Id> = (0..np)
@@ -195,6 +196,16 @@ pub fn derive(
         // into the state direction costs one product per state, not one per state and unknown.
         let mut terms: Vec<(Id, Num)> = Vec::with_capacity(2 * i + 4 + np);
         for k in 0..=i {
+            if std::env::var("ADJ_DIR").is_ok()
+                && k < prev_gx.len()
+                && !matches!(g.node(prev_gx[k]), smc_symbolic::Node::Num(_))
+                && !g.is_zero(prev_adj[k])
+                && prev_gx.iter().filter(|&&v| v == prev_gx[k]).count() == 1
+            {
+                let dir = g.mul(p.g[i - 1], prev_adj[k]);
+                terms.push((g.mul(gx[k], dir), Num::ONE));
+                continue;
+            }
             let mut dir = vec![(rates[k], Num::ONE)];
             for j in 0..np {
                 if !g.is_zero(lp.phi[k][j]) && !g.is_zero(sigma[j]) {
@@ -226,6 +237,7 @@ pub fn derive(
             terms.push((g.product(&[ci[j], gam[j], ti[j]]), Num::ONE));
         }
         let num = g.add_terms(Num::ZERO, &terms);
+        prev_gx = gx.to_vec();
         for j in 0..np {
             let zc = g.mul(zi, ci[j]);
             sigma[j] = g.add(sigma[j], zc);
