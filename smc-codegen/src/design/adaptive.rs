@@ -48,7 +48,7 @@
 //! Appendix E, with the law kept consistent with the projected update).
 
 use proc_macro2::Span;
-use smc_symbolic::{DiffError, FxHashMap, Graph, Id, Lie, Num, Rat, Sampler, Sym};
+use smc_symbolic::{DiffError, FxHashMap, Graph, Id, Lie, Node, Num, Rat, Sampler, Sym};
 
 use super::backstepping::{self, StrictFeedback};
 use super::{Design, certificate};
@@ -146,6 +146,70 @@ fn certainty_equivalence_rates(g: &mut Graph, lp: &LinearlyParametrized, s: &Sym
         .collect()
 }
 
+/// The state directions `F̂_k + Σ_j φ_kj γ_j σ_ij` of level i (0-based), k = 0..=i.
+///
+/// For k < i the sweep of z_i has already computed them: with ∇_x z_{i−1} taken as
+/// variables of their own, `∂z_i/∂(∂z_{i−1}/∂x_k) = (F̂_k + ΦΓσ_{i−1} + z_{i−1} ΦΓc_{i−1})/g_{i−1}`
+/// (from the product with the direction and from w_{i−1} in τ_{i−1}), and
+/// `σ_{i−1} + z_{i−1}c_{i−1} = σ_i`. That adjoint times g_{i−1} is used, so the direction is a
+/// node of the sweep instead of a sum of its own — and the next sweep, which runs through it,
+/// shares the sweep's structure (253 → 241 operations at n = 4 on the benchmark chain,
+/// 772 → 721 at n = 5, 2410 → 2202 at n = 6). The identity holds only if the gradient
+/// nodes of level i − 1 occur in z_i nowhere but where the recursion put them, which the
+/// graph's canonical forms (a node merged with an equal one, a sum flattened into another)
+/// do not promise: it is checked at random points, and the directions are built from F̂ and
+/// σ_i where it fails.
+#[allow(clippy::too_many_arguments)]
+fn state_directions(
+    g: &mut Graph,
+    lp: &LinearlyParametrized,
+    rates: &[Id],
+    gam: &[Id],
+    sigma: &[Id],
+    i: usize,
+    prev_gx: &[Id],
+    prev_adj: &[Id],
+) -> Vec<Id> {
+    let np = gam.len();
+    let built: Vec<Id> = (0..=i)
+        .map(|k| {
+            let mut dir = vec![(rates[k], Num::ONE)];
+            for j in 0..np {
+                if !g.is_zero(lp.phi[k][j]) && !g.is_zero(sigma[j]) {
+                    dir.push((g.product(&[lp.phi[k][j], gam[j], sigma[j]]), Num::ONE));
+                }
+            }
+            g.add_terms(Num::ZERO, &dir)
+        })
+        .collect();
+    if i == 0 {
+        return built;
+    }
+    let gain = lp.plant.g[i - 1];
+    let mut dirs = built.clone();
+    // Random weights, so one test decides every direction of the level.
+    let mut diff = Vec::with_capacity(i);
+    for k in 0..i {
+        if matches!(g.node(prev_gx[k]), Node::Num(_)) || g.is_zero(prev_adj[k]) {
+            continue;
+        }
+        dirs[k] = g.mul(gain, prev_adj[k]);
+        let d = g.sub(dirs[k], built[k]);
+        diff.push((d, Num::Rat(Rat::new(2 * k as i64 + 3, 7).unwrap_or(Rat::ONE))));
+    }
+    if diff.is_empty() {
+        return built;
+    }
+    let d = g.add_terms(Num::ZERO, &diff);
+    let mut smp = Sampler::default();
+    smp.points = 4;
+    if g.zero_test(d, &smp).is_zero() {
+        dirs
+    } else {
+        built
+    }
+}
+
 /// Derives the law (see the module documentation for the recursion).
 pub fn derive(
     g: &mut Graph,
@@ -195,25 +259,9 @@ pub fn derive(
         // D z_i + σ_iᵀΓw_i = ∇_x z_i·(F̂ + ΦΓσ_i) + ∇_yd z_i·(yd_{j+1}): σ_iᵀΓw_i folded
         // into the state direction costs one product per state, not one per state and unknown.
         let mut terms: Vec<(Id, Num)> = Vec::with_capacity(2 * i + 4 + np);
+        let dirs = state_directions(g, lp, &rates, &gam, &sigma, i, &prev_gx, &prev_adj);
         for k in 0..=i {
-            if std::env::var("ADJ_DIR").is_ok()
-                && k < prev_gx.len()
-                && !matches!(g.node(prev_gx[k]), smc_symbolic::Node::Num(_))
-                && !g.is_zero(prev_adj[k])
-                && prev_gx.iter().filter(|&&v| v == prev_gx[k]).count() == 1
-            {
-                let dir = g.mul(p.g[i - 1], prev_adj[k]);
-                terms.push((g.mul(gx[k], dir), Num::ONE));
-                continue;
-            }
-            let mut dir = vec![(rates[k], Num::ONE)];
-            for j in 0..np {
-                if !g.is_zero(lp.phi[k][j]) && !g.is_zero(sigma[j]) {
-                    dir.push((g.product(&[lp.phi[k][j], gam[j], sigma[j]]), Num::ONE));
-                }
-            }
-            let dir = g.add_terms(Num::ZERO, &dir);
-            terms.push((g.mul(gx[k], dir), Num::ONE));
+            terms.push((g.mul(gx[k], dirs[k]), Num::ONE));
         }
         let shift: Vec<(Id, Num)> = gy
             .iter()
