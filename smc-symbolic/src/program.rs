@@ -15,7 +15,10 @@
 //! - carries signs lazily, so `x − (a + b)` costs what it reads and negations are only
 //!   materialised where a value leaves the arithmetic (a call, an output; an output
 //!   `−(a − b)/c` that alone reads its sum is computed as `(b − a)/c`),
-//! - and drops what no output reads.
+//! - drops what no output reads,
+//! - and then pairs leaves across the program's products and sums (Paar's greedy algorithm):
+//!   while two operands are multiplied (or added, or subtracted) together in two trees of
+//!   products (sums) or more, that pair gets a register of its own, which those trees use.
 //!
 //! [`Program::ops`] counts exactly the operations the emitted Rust performs: `+ − × ÷`, unary
 //! negations, and each call (`sincos` counts once).
@@ -213,6 +216,11 @@ const PREFIXES: usize = 8;
 impl Program {
     /// Lowers the DAG of `roots` to a program.
     pub fn build(g: &Graph, roots: &[Id]) -> Program {
+        Program::lowered(g, roots).paired()
+    }
+
+    /// The lowering without the pairing pass.
+    fn lowered(g: &Graph, roots: &[Id]) -> Program {
         let order = g.reachable(roots);
         let mut denominators: FxHashMap<Id, usize> = FxHashMap::default();
         let mut sins: FxHashMap<Id, u8> = FxHashMap::default();
@@ -1058,6 +1066,334 @@ impl Lowering<'_> {
     }
 }
 
+/// Programs of more instructions than this are not re-paired (the pass costs time roughly
+/// linear in the program, but a proc macro lowers several programs per expansion).
+const PAIRING_MAX_INSTRS: usize = 20_000;
+
+/// A maximal tree of one kind of operation (products, or sums and differences), whose inner
+/// registers are read once and by the tree alone: its leaves, with a sign for sums.
+#[derive(Clone, Debug)]
+struct Nary {
+    root: u32,
+    sum: bool,
+    items: Vec<(Operand, bool)>,
+    changed: bool,
+}
+
+/// A pair of leaves that several trees share: (sum, a, b, same sign), `a` ≤ `b` by
+/// [`operand_key`]; its register holds `a·b`, `a + b` or `a − b`.
+type PairKey = (bool, (u8, u64), (u8, u64), bool);
+
+impl Program {
+    /// Greedy pairing (Paar's algorithm for common subexpressions of n-ary operations): the
+    /// program's products and sums are seen as n-ary trees over their leaves (registers read
+    /// more than once, symbols, constants, other kinds of operation); while some pair of
+    /// leaves occurs in two trees or more, it is computed once, in a register of its own,
+    /// and each tree uses that register instead (a pair in c trees saves c − 1 operations).
+    /// The lowering shares only parts computed *before* a node; this finds pairs that trees
+    /// lowered in any order have in common.
+    fn paired(self) -> Program {
+        let n = self.instrs.len();
+        if n > PAIRING_MAX_INSTRS {
+            return self;
+        }
+        let uses = self.uses();
+        let mut user = vec![u32::MAX; n];
+        for (i, ins) in self.instrs.iter().enumerate() {
+            for o in ins.operands() {
+                if let Operand::Reg(r) = o {
+                    user[r as usize] = i as u32;
+                }
+            }
+        }
+        let is_sum = |ins: &Instr| matches!(ins, Instr::Add(..) | Instr::Sub(..));
+        let is_mul = |ins: &Instr| matches!(ins, Instr::Mul(..));
+        // A register folded into its reader's tree.
+        let inner = |r: usize| -> bool {
+            if uses[r] != 1 || user[r] == u32::MAX {
+                return false;
+            }
+            let (a, b) = (&self.instrs[r], &self.instrs[user[r] as usize]);
+            (is_sum(a) && is_sum(b)) || (is_mul(a) && is_mul(b))
+        };
+        let mut trees: Vec<Nary> = Vec::new();
+        for r in 0..n {
+            let ins = &self.instrs[r];
+            if !(is_sum(ins) || is_mul(ins)) || inner(r) {
+                continue;
+            }
+            let mut items = Vec::new();
+            let mut stack = vec![(Operand::Reg(r as u32), false)];
+            while let Some((o, neg)) = stack.pop() {
+                let q = match o {
+                    Operand::Reg(q) if q as usize == r || inner(q as usize) => q as usize,
+                    _ => {
+                        items.push((o, neg));
+                        continue;
+                    }
+                };
+                match self.instrs[q] {
+                    Instr::Add(a, b) | Instr::Mul(a, b) => {
+                        stack.push((b, neg));
+                        stack.push((a, neg));
+                    }
+                    Instr::Sub(a, b) => {
+                        stack.push((b, !neg));
+                        stack.push((a, neg));
+                    }
+                    _ => unreachable!("trees hold sums and products only"),
+                }
+            }
+            if items.len() > REUSE_MAX_LEN {
+                // Pairs cost time quadratic in the length: such trees stay as they are.
+                continue;
+            }
+            trees.push(Nary {
+                root: r as u32,
+                sum: is_sum(ins),
+                items,
+                changed: false,
+            });
+        }
+        // The pairs of each tree, counted once per tree.
+        let mut count: FxHashMap<PairKey, u32> = FxHashMap::default();
+        let mut holders: FxHashMap<PairKey, Vec<u32>> = FxHashMap::default();
+        let mut ops_of: FxHashMap<(u8, u64), Operand> = FxHashMap::default();
+        for t in &trees {
+            for &(o, _) in &t.items {
+                ops_of.insert(operand_key(&o), o);
+            }
+        }
+        let mut heap: std::collections::BinaryHeap<(u32, core::cmp::Reverse<PairKey>)> =
+            std::collections::BinaryHeap::new();
+        for (ti, t) in trees.iter().enumerate() {
+            for k in tree_pairs(t) {
+                let c = count.entry(k).or_default();
+                *c += 1;
+                holders.entry(k).or_default().push(ti as u32);
+            }
+        }
+        for (&k, &c) in &count {
+            if c >= 2 {
+                heap.push((c, core::cmp::Reverse(k)));
+            }
+        }
+        // New registers: numbered from n on while pairing.
+        let mut temps: Vec<Instr> = Vec::new();
+        while let Some((c, core::cmp::Reverse(k))) = heap.pop() {
+            if count.get(&k).copied().unwrap_or(0) != c || c < 2 {
+                continue;
+            }
+            let (sum, ka, kb, same) = k;
+            let (a, b) = (ops_of[&ka], ops_of[&kb]);
+            let t = Operand::Reg((n + temps.len()) as u32);
+            temps.push(match (sum, same) {
+                (false, _) => Instr::Mul(a, b),
+                (true, true) => Instr::Add(a, b),
+                (true, false) => Instr::Sub(a, b),
+            });
+            ops_of.insert(operand_key(&t), t);
+            let list = holders.remove(&k).unwrap_or_default();
+            for ti in list {
+                let tree = &mut trees[ti as usize];
+                let before = tree_pairs(tree);
+                if before.binary_search(&k).is_err() {
+                    continue;
+                }
+                replace_pair(tree, a, b, same, t);
+                tree.changed = true;
+                let after = tree_pairs(tree);
+                for x in &before {
+                    if after.binary_search(x).is_err()
+                        && let Some(v) = count.get_mut(x)
+                    {
+                        *v -= 1;
+                        if *v >= 2 {
+                            heap.push((*v, core::cmp::Reverse(*x)));
+                        }
+                    }
+                }
+                for x in &after {
+                    if before.binary_search(x).is_err() {
+                        *count.entry(*x).or_default() += 1;
+                        holders.entry(*x).or_default().push(ti);
+                        let v = count[x];
+                        if v >= 2 {
+                            heap.push((v, core::cmp::Reverse(*x)));
+                        }
+                    }
+                }
+            }
+            count.remove(&k);
+        }
+        if temps.is_empty() {
+            return self;
+        }
+        // Rebuild: the changed trees' inner registers are dropped, each changed tree is
+        // computed from its items where its root was, the pairs just before their first use.
+        let mut drop = vec![false; n];
+        let mut tree_at: FxHashMap<u32, usize> = FxHashMap::default();
+        for (ti, t) in trees.iter().enumerate() {
+            if !t.changed {
+                continue;
+            }
+            tree_at.insert(t.root, ti);
+            let mut stack = vec![t.root as usize];
+            while let Some(q) = stack.pop() {
+                drop[q] = true;
+                for o in self.instrs[q].operands() {
+                    if let Operand::Reg(c) = o
+                        && inner(c as usize)
+                    {
+                        stack.push(c as usize);
+                    }
+                }
+            }
+        }
+        let mut out = Program::default();
+        let mut map: Vec<Operand> = (0..n + temps.len())
+            .map(|r| Operand::Reg(r as u32))
+            .collect();
+        let mut emitted = vec![false; temps.len()];
+        fn operand(
+            o: Operand,
+            n: usize,
+            temps: &[Instr],
+            emitted: &mut [bool],
+            map: &mut [Operand],
+            out: &mut Program,
+        ) -> Operand {
+            let Operand::Reg(r) = o else { return o };
+            let r = r as usize;
+            if r >= n && !emitted[r - n] {
+                let ins = match temps[r - n].clone() {
+                    Instr::Add(a, b) => Instr::Add(
+                        operand(a, n, temps, emitted, map, out),
+                        operand(b, n, temps, emitted, map, out),
+                    ),
+                    Instr::Sub(a, b) => Instr::Sub(
+                        operand(a, n, temps, emitted, map, out),
+                        operand(b, n, temps, emitted, map, out),
+                    ),
+                    Instr::Mul(a, b) => Instr::Mul(
+                        operand(a, n, temps, emitted, map, out),
+                        operand(b, n, temps, emitted, map, out),
+                    ),
+                    _ => unreachable!("pairs are sums, differences and products"),
+                };
+                map[r] = Operand::Reg(out.instrs.len() as u32);
+                out.instrs.push(ins);
+                emitted[r - n] = true;
+            }
+            map[r]
+        }
+        for r in 0..n {
+            if let Some(&ti) = tree_at.get(&(r as u32)) {
+                let t = &trees[ti];
+                let mut items: Vec<(Operand, bool)> = t
+                    .items
+                    .iter()
+                    .map(|&(o, s)| (operand(o, n, &temps, &mut emitted, &mut map, &mut out), s))
+                    .collect();
+                // Positive terms first (every tree keeps one: see `tree_pairs`).
+                items.sort_by_key(|i| i.1);
+                let mut acc = items[0].0;
+                for &(o, s) in &items[1..] {
+                    out.instrs.push(match (t.sum, s) {
+                        (false, _) => Instr::Mul(acc, o),
+                        (true, false) => Instr::Add(acc, o),
+                        (true, true) => Instr::Sub(acc, o),
+                    });
+                    acc = Operand::Reg(out.instrs.len() as u32 - 1);
+                }
+                map[r] = acc;
+                continue;
+            }
+            if drop[r] {
+                continue;
+            }
+            let m = |o: Operand| match o {
+                Operand::Reg(q) => map[q as usize],
+                other => other,
+            };
+            let ins = match self.instrs[r].clone() {
+                Instr::Add(a, b) => Instr::Add(m(a), m(b)),
+                Instr::Sub(a, b) => Instr::Sub(m(a), m(b)),
+                Instr::Mul(a, b) => Instr::Mul(m(a), m(b)),
+                Instr::Div(a, b) => Instr::Div(m(a), m(b)),
+                Instr::Neg(a) => Instr::Neg(m(a)),
+                Instr::Call(c, args) => Instr::Call(c, args.into_iter().map(m).collect()),
+                Instr::SinCos(a) => Instr::SinCos(m(a)),
+                Instr::CosOfPrevious => Instr::CosOfPrevious,
+            };
+            map[r] = Operand::Reg(out.instrs.len() as u32);
+            out.instrs.push(ins);
+        }
+        out.outputs = self
+            .outputs
+            .iter()
+            .map(|&o| match o {
+                Operand::Reg(q) => map[q as usize],
+                other => other,
+            })
+            .collect();
+        out
+    }
+}
+
+/// The distinct pairs of leaves of a tree that pairing may take (sorted). A sum keeps a
+/// positive term: `b − a` in a tree whose only positive term is `b` is not taken as the
+/// register `a − b` (the tree would need a negation).
+fn tree_pairs(t: &Nary) -> Vec<PairKey> {
+    let positives = t.items.iter().filter(|i| !i.1).count();
+    let mut out = Vec::new();
+    for i in 0..t.items.len() {
+        for j in i + 1..t.items.len() {
+            let (mut x, mut y) = (t.items[i], t.items[j]);
+            if (operand_key(&y.0), y.1) < (operand_key(&x.0), x.1) {
+                core::mem::swap(&mut x, &mut y);
+            }
+            if !t.sum {
+                out.push((false, operand_key(&x.0), operand_key(&y.0), true));
+                continue;
+            }
+            let same = x.1 == y.1;
+            if x.0 == y.0 && !same {
+                continue;
+            }
+            // Opposite signs: the register is x − y; here −x + y, so y's plus goes.
+            if !same && x.1 && positives < 2 {
+                continue;
+            }
+            out.push((true, operand_key(&x.0), operand_key(&y.0), same));
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// Replaces one occurrence of the pair (a, b) in the tree by `t`.
+fn replace_pair(tree: &mut Nary, a: Operand, b: Operand, same: bool, t: Operand) {
+    let items = &mut tree.items;
+    for i in 0..items.len() {
+        if items[i].0 != a {
+            continue;
+        }
+        let sa = items[i].1;
+        let j = (0..items.len()).find(|&j| {
+            j != i && items[j].0 == b && (!tree.sum || (items[j].1 == sa) == same)
+        });
+        if let Some(j) = j {
+            let (hi, lo) = if i > j { (i, j) } else { (j, i) };
+            items.remove(hi);
+            items.remove(lo);
+            items.push((t, if tree.sum { sa } else { false }));
+            return;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1208,5 +1544,89 @@ mod tests {
         // 3·(a + b) + c
         let p = Program::build(&g, &[e]);
         assert_eq!(p.ops(), 3);
+    }
+
+    #[test]
+    fn pairs_shared_by_trees_lowered_apart_are_computed_once() {
+        let mut g = Graph::new();
+        let [w, x, y, z] = ["w", "x", "y", "z"].map(|n| g.symbol(n));
+        // x·y·z is lowered as (x·y)·z, so w·y·z finds no part of it; y·z is a pair of both.
+        let p1 = g.product(&[x, y, z]);
+        let p2 = g.product(&[w, y, z]);
+        let p = Program::build(&g, &[p1, p2]);
+        assert_eq!(p.ops(), 3);
+        let env = |s: Sym| (s.index() + 2) as f64;
+        let want: Vec<f64> = [p1, p2].iter().map(|&e| g.eval(e, &env)).collect();
+        assert_eq!(p.eval(&env), want);
+        // Sums: b − c in a + b − c and d + b − c.
+        let [a, b, c, d] = ["a", "b", "c", "d"].map(|n| g.symbol(n));
+        let m = Num::MINUS_ONE;
+        let s1 = g.add_terms(Num::ZERO, &[(a, Num::ONE), (b, Num::ONE), (c, m)]);
+        let s2 = g.add_terms(Num::ZERO, &[(d, Num::ONE), (b, Num::ONE), (c, m)]);
+        let p = Program::build(&g, &[s1, s2]);
+        assert!(p.ops() <= 3, "{p:?}");
+        let env = |s: Sym| ((s.index() * 7) % 5) as f64 + 0.5;
+        let want: Vec<f64> = [s1, s2].iter().map(|&e| g.eval(e, &env)).collect();
+        assert_eq!(p.eval(&env), want);
+    }
+
+    #[test]
+    fn pairing_keeps_a_positive_term_in_every_sum() {
+        let mut g = Graph::new();
+        let [a, b, c] = ["a", "b", "c"].map(|n| g.symbol(n));
+        let m = Num::MINUS_ONE;
+        // b − a and a − b + c share a − b only up to sign: taking it would leave −(a − b).
+        let s1 = g.add_terms(Num::ZERO, &[(b, Num::ONE), (a, m)]);
+        let s2 = g.add_terms(Num::ZERO, &[(a, Num::ONE), (b, m), (c, Num::ONE)]);
+        let p = Program::build(&g, &[s1, s2]);
+        assert!(!p.instrs.iter().any(|i| matches!(i, Instr::Neg(_))), "{p:?}");
+        let env = |s: Sym| (s.index() * 3 + 1) as f64;
+        let want: Vec<f64> = [s1, s2].iter().map(|&e| g.eval(e, &env)).collect();
+        assert_eq!(p.eval(&env), want);
+    }
+
+    /// Random DAGs of sums, differences, products, quotients and calls: the paired program
+    /// computes what the graph does, and never costs more than the lowering alone.
+    #[test]
+    fn pairing_preserves_values_and_never_costs_more() {
+        let mut rng = crate::SplitMix64::new(11);
+        for round in 0..40 {
+            let mut g = Graph::new();
+            let mut pool: Vec<Id> = ["a", "b", "c", "d", "e"].iter().map(|n| g.symbol(n)).collect();
+            for _ in 0..30 {
+                let pick = |rng: &mut crate::SplitMix64, len: usize| {
+                    ((rng.uniform(0.0, 1.0) * len as f64) as usize).min(len - 1)
+                };
+                let x = pool[pick(&mut rng, pool.len())];
+                let y = pool[pick(&mut rng, pool.len())];
+                let z = pool[pick(&mut rng, pool.len())];
+                let r = rng.uniform(0.0, 6.0) as u32;
+                let v = match r {
+                    0 => g.product(&[x, y, z]),
+                    1 => g.add_terms(Num::ZERO, &[(x, Num::ONE), (y, Num::MINUS_ONE), (z, Num::ONE)]),
+                    2 => g.mul(x, y),
+                    3 => g.sub(x, y),
+                    4 => g.sin(x),
+                    _ => g.add_terms(Num::from(2), &[(x, Num::from(3)), (y, Num::ONE)]),
+                };
+                pool.push(v);
+            }
+            let roots: Vec<Id> = pool[pool.len() - 8..].to_vec();
+            let p = Program::build(&g, &roots);
+            assert!(p.ops() <= Program::lowered(&g, &roots).ops());
+            for _ in 0..5 {
+                let vals: Vec<f64> = (0..5).map(|_| rng.uniform(0.5, 1.5)).collect();
+                let env = |s: Sym| vals[s.index() % 5];
+                let got = p.eval(&env);
+                for (k, &r) in roots.iter().enumerate() {
+                    let want = g.eval(r, &env);
+                    assert!(
+                        (got[k] - want).abs() <= 1e-9 * want.abs().max(1.0),
+                        "round {round}: {} vs {want}",
+                        got[k]
+                    );
+                }
+            }
+        }
     }
 }
