@@ -1381,9 +1381,8 @@ fn replace_pair(tree: &mut Nary, a: Operand, b: Operand, same: bool, t: Operand)
             continue;
         }
         let sa = items[i].1;
-        let j = (0..items.len()).find(|&j| {
-            j != i && items[j].0 == b && (!tree.sum || (items[j].1 == sa) == same)
-        });
+        let j = (0..items.len())
+            .find(|&j| j != i && items[j].0 == b && (!tree.sum || (items[j].1 == sa) == same));
         if let Some(j) = j {
             let (hi, lo) = if i > j { (i, j) } else { (j, i) };
             items.remove(hi);
@@ -1579,7 +1578,10 @@ mod tests {
         let s1 = g.add_terms(Num::ZERO, &[(b, Num::ONE), (a, m)]);
         let s2 = g.add_terms(Num::ZERO, &[(a, Num::ONE), (b, m), (c, Num::ONE)]);
         let p = Program::build(&g, &[s1, s2]);
-        assert!(!p.instrs.iter().any(|i| matches!(i, Instr::Neg(_))), "{p:?}");
+        assert!(
+            !p.instrs.iter().any(|i| matches!(i, Instr::Neg(_))),
+            "{p:?}"
+        );
         let env = |s: Sym| (s.index() * 3 + 1) as f64;
         let want: Vec<f64> = [s1, s2].iter().map(|&e| g.eval(e, &env)).collect();
         assert_eq!(p.eval(&env), want);
@@ -1592,7 +1594,10 @@ mod tests {
         let mut rng = crate::SplitMix64::new(11);
         for round in 0..40 {
             let mut g = Graph::new();
-            let mut pool: Vec<Id> = ["a", "b", "c", "d", "e"].iter().map(|n| g.symbol(n)).collect();
+            let mut pool: Vec<Id> = ["a", "b", "c", "d", "e"]
+                .iter()
+                .map(|n| g.symbol(n))
+                .collect();
             for _ in 0..30 {
                 let pick = |rng: &mut crate::SplitMix64, len: usize| {
                     ((rng.uniform(0.0, 1.0) * len as f64) as usize).min(len - 1)
@@ -1603,7 +1608,10 @@ mod tests {
                 let r = rng.uniform(0.0, 6.0) as u32;
                 let v = match r {
                     0 => g.product(&[x, y, z]),
-                    1 => g.add_terms(Num::ZERO, &[(x, Num::ONE), (y, Num::MINUS_ONE), (z, Num::ONE)]),
+                    1 => g.add_terms(
+                        Num::ZERO,
+                        &[(x, Num::ONE), (y, Num::MINUS_ONE), (z, Num::ONE)],
+                    ),
                     2 => g.mul(x, y),
                     3 => g.sub(x, y),
                     4 => g.sin(x),

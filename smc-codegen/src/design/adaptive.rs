@@ -195,7 +195,10 @@ fn state_directions(
         }
         dirs[k] = g.mul(gain, prev_adj[k]);
         let d = g.sub(dirs[k], built[k]);
-        diff.push((d, Num::Rat(Rat::new(2 * k as i64 + 3, 7).unwrap_or(Rat::ONE))));
+        diff.push((
+            d,
+            Num::Rat(Rat::new(2 * k as i64 + 3, 7).unwrap_or(Rat::ONE)),
+        ));
     }
     if diff.is_empty() {
         return built;
