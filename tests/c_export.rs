@@ -623,15 +623,9 @@ fn link_analytic_agrees() {
         code(ctrl.control_checked(x, yd))
     });
     a.check("link, analytic", F64_REL);
-    // With Lyapunov weights other than 1 (issue 9): the C gains' weights and ratios, as
-    // `<p>_set_weights` would set them, against `with_weights`.
+    // With Lyapunov weights other than 1 (issue 9): `<p>_set_weights` against `with_weights`.
     let weights = [1.0, 4.0, 0.25];
-    for (i, w) in weights.iter().enumerate() {
-        c.gain(&format!("weights[{i}]"), *w);
-    }
-    for i in 0..2 {
-        c.gain(&format!("ratios[{i}]"), weights[i] / weights[i + 1]);
-    }
+    assert_eq!(c.set_weights(&weights), 1);
     let ctrl = LinkBackstepping::new(plant, LINK_GAINS).with_weights(weights);
     let mut a = Agreement::default();
     for _ in 0..POINTS {
@@ -639,9 +633,22 @@ fn link_analytic_agrees() {
         analytic_point!(a, c, ctrl, x, yd);
     }
     a.check("link, analytic, weights [1, 4, 0.25]", F64_REL);
-    // Weight c_i is design parameter n + i on both sides.
+    // Weight c_i is design parameter n + i on both sides, set_weights keeping bad weights as
+    // with_weights does (and saying so with 0).
     let (x, yd) = link_points(&mut rng);
     let mut a = Agreement::default();
+    for v in INVALID {
+        let bad = [1.0, 4.0, v];
+        assert_eq!(c.set_weights(&bad), 0, "{v}");
+        let r = code(ctrl.with_weights(bad).control_checked(&x, &yd));
+        assert_eq!(r, -100 - 6, "{v}");
+        a.code(
+            &format!("set_weights c_3 = {v}"),
+            c.control_checked(&x, &yd, 0.0).0,
+            r,
+        );
+    }
+    assert_eq!(c.set_weights(&weights), 1);
     let refused = invalid_parameter(&mut a, &mut c, "weights[1]", 4.0, &x, &yd, 0.0, &mut |v| {
         code(ctrl.with_weights([1.0, v, 0.25]).control_checked(&x, &yd))
     });

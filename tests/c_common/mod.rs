@@ -156,6 +156,22 @@ fn driver(api: &Api) -> String {
     } else {
         String::new()
     };
+    // Backstepping's Lyapunov weights (W c_1..c_n): the return code of set_weights.
+    let weights = if api.gains.iter().any(|g| g == "weights[0]") {
+        let n = api.states;
+        format!(
+            r#"        }} else if (!strcmp(op, "W")) {{
+            {ty} c[{n}];
+            int i;
+            for (i = 0; i < {n}; i++) {{
+                c[i] = rd();
+            }}
+            printf("%d\n", {p}_set_weights(&g, c));
+"#
+        )
+    } else {
+        String::new()
+    };
     let adaptive = if np > 0 {
         format!(
             r#"        }} else if (!strcmp(op, "A")) {{
@@ -326,7 +342,7 @@ int main(void)
             rdth(th);
             wr({p}_lyapunov({st}&p, &g, x, yd{theta}));
             putchar('\n');
-{step}{limit}{adaptive}        }} else {{
+{step}{limit}{weights}{adaptive}        }} else {{
             puts("?");
         }}
         fflush(stdout);
@@ -582,6 +598,17 @@ impl CPlant {
     pub fn theta_hat(&mut self) -> Vec<f64> {
         let f = self.api.float;
         self.ask("T").iter().map(|v| num(v, f)).collect()
+    }
+
+    /// Backstepping: `set_weights(c)`, its return code (1 when every weight is finite and
+    /// positive).
+    pub fn set_weights(&mut self, c: &[f64]) -> i32 {
+        assert_eq!(c.len(), self.api.states);
+        let line = format!(
+            "W {}",
+            c.iter().map(|v| self.fmt(*v)).collect::<Vec<_>>().join(" ")
+        );
+        self.ask(&line)[0].parse().expect("a code")
     }
 
     /// Adaptive: `set_bounds(lo, hi)`.

@@ -198,14 +198,14 @@ pub(crate) fn write(u: &mut Unit, m: &Model, p: &StrictFeedback, law: &Law) {
         u.public(
             "Sets the weights c_1..c_n of V = ½ Σ c_i z_i² and their ratios w_i = c_(i−1)/c_i\n\
              (as the Rust controller's with_weights): the cross terms become w_i·g_(i−1)·z_(i−1)\n\
-             and V̇ = −Σ c_i k_i z_i². Weights that are not all finite and positive are ignored\n\
-             (returns 0; 1 when set).",
+             and V̇ = −Σ c_i k_i z_i². The weights are kept as given (as with_weights does): 1 when\n\
+             every one is finite and positive, 0 otherwise, and then the checked calls and step\n\
+             refuse them (INVALID_GAIN − (n + i) for c_i).",
             &format!("int {pre}_set_weights({pre}_gains *g, const {ty} c[{n}])"),
             &["g", "c"],
             &format!(
-                "    int i;\n    for (i = 0; i < {n}; i++) {{\n        if (!(isfinite(c[i]) && c[i] > 0)) {{\n            return 0;\n        }}\n    }}\n    \
-                 for (i = 0; i < {n}; i++) {{\n        g->weights[i] = c[i];\n    }}\n    \
-                 for (i = 0; i + 1 < {n}; i++) {{\n        g->ratios[i] = c[i] / c[i + 1];\n    }}\n    return 1;\n"
+                "    int i;\n    int ok = 1;\n    for (i = 0; i < {n}; i++) {{\n        ok &= isfinite(c[i]) && c[i] > 0;\n        g->weights[i] = c[i];\n    }}\n    \
+                 for (i = 0; i + 1 < {n}; i++) {{\n        g->ratios[i] = c[i] / c[i + 1];\n    }}\n    return ok;\n"
             ),
         );
     }
