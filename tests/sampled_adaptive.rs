@@ -284,11 +284,33 @@ fn an_unexcited_estimate_is_a_neutral_mode() {
     }
     let modes = sampled::error_system_modes(&c, &xs, &yd);
     assert!(modes[0].natural_frequency < 1e-9, "{modes:?}");
+    // Named as such (states q, w, i, then b̂ = 3, m̂gl = 4), whatever sign the rounding gave
+    // its λ ≈ 0: max_stable_period says 0 (not asymptotically stable), the variant without
+    // it the period of the other modes (checked in simulation below).
+    assert_eq!(sampled::neutral_states(&c, &xs, &yd), [3]);
+    for delay in [sampled::Delay::None, sampled::Delay::OneSample] {
+        assert_eq!(sampled::max_stable_period_with(&c, &xs, &yd, delay), 0.0);
+        let t = sampled::max_stable_period_excluding_neutral(&c, &xs, &yd, delay);
+        assert!(t.is_finite() && t > 0.0, "{delay:?}: {t}");
+    }
     println!(
-        "link (b, mgl unknown) at rest: slowest continuous mode {:?}; max_stable_period {:e} s \
-         (the neutral mode's rounding decides)",
+        "link (b, mgl unknown) at rest: slowest continuous mode {:?}; max_stable_period 0, \
+         {:e} s without the neutral b̂",
         modes[0].eigenvalue,
-        sampled::max_stable_period(&c, &xs, &yd)
+        sampled::max_stable_period_excluding_neutral(&c, &xs, &yd, sampled::Delay::None)
+    );
+    // An excited estimate has none.
+    let l = LoadBackstepping::new(LOAD, GAINS, [GAMMA[1]]);
+    let (xl, _) = l.reference_state(&yd);
+    assert!(sampled::neutral_states(&l, &xl, &yd).is_empty());
+    // A sample period that is not one has no spectral radius.
+    for dt in [-1e-3, f64::NAN, f64::INFINITY] {
+        assert!(sampled::spectral_radius(&l, &xl, &yd, dt).is_nan(), "{dt}");
+    }
+    assert_eq!(sampled::spectral_radius(&l, &xl, &yd, 0.0), 1.0);
+    assert_eq!(
+        sampled::max_stable_period_excluding_neutral(&l, &xl, &yd, sampled::Delay::None),
+        sampled::max_stable_period(&l, &xl, &yd)
     );
     // The load's estimate is excited (sin q ≠ 0): with the friction known the loop is
     // asymptotically stable.
@@ -298,6 +320,40 @@ fn an_unexcited_estimate_is_a_neutral_mode() {
     let slowest = sampled::error_system_modes(&l, &xs, &yd)[0];
     println!("link with the load unknown: slowest mode {slowest:?}");
     assert!(slowest.eigenvalue.re < 0.0);
+}
+
+/// The period without the neutral b̂ against the sampled loop: a small step of the link with
+/// both b and mgl unknown ends at rest, where b̂ is neutral; the plant's states settle below
+/// the predicted period and not above it (θ̂ carried by the controller, b̂ moving only during
+/// the transient). The step is 1 mrad: with 10 mrad the transient moves b̂ enough that the
+/// simulated period is 5 % below the prediction (3.40 against 3.58 ms) — the linearisation
+/// at rest leaves b̂'s coupling out, which is what a neutral state is, so the prediction is a
+/// small-signal one.
+#[test]
+fn period_without_the_neutral_estimate_matches_simulation() {
+    let (from, to) = ([0.5, 0.0, 0.0, 0.0], [0.501, 0.0, 0.0, 0.0]);
+    let make = || MotorLinkBackstepping::new(LINK, GAINS, GAMMA);
+    let c = make();
+    let (xs, _) = c.reference_state(&to);
+    assert_eq!(sampled::neutral_states(&c, &xs, &to), [3]);
+    let predicted =
+        sampled::max_stable_period_excluding_neutral(&c, &xs, &to, sampled::Delay::None);
+    let test = sampled_common::StepTest::new(&c, from, to, 3000);
+    let simulated = sampled_common::simulated_max_period(
+        |dt| test.settles(LINK, make(), dt),
+        0.85 * predicted,
+        1.15 * predicted,
+        0.005,
+    );
+    println!(
+        "link (b, mgl unknown), without the neutral b̂: predicted {:.4} ms, simulated {:.4} ms",
+        1e3 * predicted,
+        1e3 * simulated
+    );
+    assert!(
+        (simulated / predicted - 1.0).abs() < 0.05,
+        "{predicted:e} vs {simulated:e}"
+    );
 }
 
 #[test]

@@ -26,7 +26,10 @@
 //! command has none); a controller that has not stepped yet is linearised with its filters at
 //! their start. An adaptive controller's estimate θ̂ is an internal state, linearised with its
 //! unprojected update (inside the bounds, if any); an estimate whose regressors vanish at the
-//! operating point (a friction at rest) is a neutral mode, an eigenvalue 1 at every `dt`.
+//! operating point (a friction at rest) is a neutral mode, an eigenvalue 1 at every `dt`:
+//! [`neutral_states`] names such states (nothing depends on them there), [`max_stable_period`]
+//! is 0 with one (the loop is not asymptotically stable), and
+//! [`max_stable_period_excluding_neutral`] is the period of the other modes.
 //! Sliding mode is linearised in the linear region of its reaching law (a boundary layer
 //! inside its layer, `Tanh`; a relay at σ = 0 and super-twisting have none and read NaN);
 //! an integral surface's integral is an internal state (the offset `λ∫s₀ − s₀(x(0))`, one
@@ -248,7 +251,8 @@ fn radius(m: &DMatrix<f64>) -> f64 {
 }
 
 /// The spectral radius of the ZOH-sampled closed loop linearised at `x` with `yd` held, at
-/// sample period `dt`, without computation delay (see the [module](self) docs).
+/// sample period `dt`, without computation delay (see the [module](self) docs); NaN for a
+/// `dt` that is negative or not finite (1 at `dt = 0`: nothing moves).
 pub fn spectral_radius<C, const N: usize, const R: usize, const M: usize, const Q: usize>(
     ctrl: &C,
     x: &[C::Float; N],
@@ -272,13 +276,65 @@ pub fn spectral_radius_with<C, const N: usize, const R: usize, const M: usize, c
 where
     C: Linearization<N, R, M, Q>,
 {
+    if !(dt.is_finite() && dt >= 0.0) {
+        return f64::NAN;
+    }
     let lin = ctrl.linearize(x, yd, C::Float::from_f64(dt));
     radius(&loop_matrix(&lin, dt, delay))
 }
 
+/// Entries of a loop matrix at most this fraction of its largest are rounding residue for
+/// [`neutral_states`] (a regressor that is 0 at `x` multiplies terms that are not: the
+/// products come out 1e-14 of 3e4, not 0).
+const NEGLIGIBLE: f64 = 1e-12;
+
+/// Whether column `j` of `m` is negligible ([`NEGLIGIBLE`] of the largest entry), its
+/// diagonal entry included or not.
+fn negligible_column(m: &DMatrix<f64>, j: usize, with_diagonal: bool) -> bool {
+    let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    (0..m.nrows()).all(|i| (i == j && !with_diagonal) || m[(i, j)].abs() <= NEGLIGIBLE * scale)
+}
+
+/// The states of the linearised loop at `x` (in the order `(x, q)` of
+/// [`continuous_loop_matrix`]) that nothing depends on there: their column of the
+/// continuous-time loop matrix is zero (to rounding: entries at most 1e-12 of its largest),
+/// so each is a mode λ = 0 decoupled from the rest, an eigenvalue 1 of the sampled loop at
+/// every `dt` — an adaptive estimate whose regressors vanish at `x`, such as a friction
+/// estimate at rest.
+pub fn neutral_states<C, const N: usize, const R: usize, const M: usize, const Q: usize>(
+    ctrl: &C,
+    x: &[C::Float; N],
+    yd: &[C::Float; R],
+) -> Vec<usize>
+where
+    C: Linearization<N, R, M, Q>,
+{
+    let g = continuous_loop_matrix(ctrl, x, yd);
+    if g.iter().any(|v| !v.is_finite()) {
+        return Vec::new();
+    }
+    (0..g.ncols())
+        .filter(|&j| negligible_column(&g, j, true))
+        .collect()
+}
+
+/// `m` without the rows and columns `drop`, where each of those columns is negligible off its
+/// diagonal (so the eigenvalues of the rest are those of `m` less the diagonal entries, to
+/// rounding); an index whose column is not is kept.
+fn deflated(m: &DMatrix<f64>, drop: &[usize]) -> DMatrix<f64> {
+    let gone: Vec<usize> = drop
+        .iter()
+        .copied()
+        .filter(|&j| j < m.ncols() && negligible_column(m, j, false))
+        .collect();
+    let keep: Vec<usize> = (0..m.ncols()).filter(|j| !gone.contains(j)).collect();
+    DMatrix::from_fn(keep.len(), keep.len(), |i, j| m[(keep[i], keep[j])])
+}
+
 /// The smallest sample period at which the spectral radius of the linearised sampled loop
 /// reaches 1, without computation delay; `f64::INFINITY` if it stays below 1 up to 1 s, 0 if
-/// the continuous-time loop itself is not asymptotically stable there.
+/// the continuous-time loop itself is not asymptotically stable there — always so with a
+/// [neutral state](neutral_states); see [`max_stable_period_excluding_neutral`].
 pub fn max_stable_period<C, const N: usize, const R: usize, const M: usize, const Q: usize>(
     ctrl: &C,
     x: &[C::Float; N],
@@ -300,19 +356,59 @@ pub fn max_stable_period_with<C, const N: usize, const R: usize, const M: usize,
 where
     C: Linearization<N, R, M, Q>,
 {
-    let modes = error_system_modes(ctrl, x, yd);
-    if modes
+    if !neutral_states(ctrl, x, yd).is_empty() {
+        return 0.0;
+    }
+    let modes: Vec<Complex<f64>> = error_system_modes(ctrl, x, yd)
         .iter()
-        .any(|m| m.eigenvalue.re >= 0.0 || m.eigenvalue.re.is_nan())
-    {
+        .map(|m| m.eigenvalue)
+        .collect();
+    scan(&modes, |dt| spectral_radius_with(ctrl, x, yd, dt, delay))
+}
+
+/// [`max_stable_period_with`] of the modes other than the [neutral states](neutral_states):
+/// the sampled loop's eigenvalue 1 of each is left out of the spectral radius (and its λ = 0
+/// out of the continuous-time test), so the result is the period at which one of the other
+/// modes leaves the unit disc. What the loop does there is marginal stability in those
+/// states (an estimate that stays where it is until its regressor is excited), not
+/// convergence. Equal to [`max_stable_period_with`] without neutral states.
+pub fn max_stable_period_excluding_neutral<
+    C,
+    const N: usize,
+    const R: usize,
+    const M: usize,
+    const Q: usize,
+>(
+    ctrl: &C,
+    x: &[C::Float; N],
+    yd: &[C::Float; R],
+    delay: Delay,
+) -> f64
+where
+    C: Linearization<N, R, M, Q>,
+{
+    let neutral = neutral_states(ctrl, x, yd);
+    let modes = eigenvalues(&deflated(&continuous_loop_matrix(ctrl, x, yd), &neutral));
+    scan(&modes, |dt| {
+        if !(dt.is_finite() && dt >= 0.0) {
+            return f64::NAN;
+        }
+        let lin = ctrl.linearize(x, yd, C::Float::from_f64(dt));
+        radius(&deflated(&loop_matrix(&lin, dt, delay), &neutral))
+    })
+}
+
+/// The scan of [`max_stable_period_with`] (see the [module](self) docs) for continuous-time
+/// modes `modes` and the spectral radius `rho(dt)` of the sampled loop.
+fn scan(modes: &[Complex<f64>], rho: impl Fn(f64) -> f64) -> f64 {
+    if modes.iter().any(|l| l.re >= 0.0 || l.re.is_nan()) {
         return 0.0;
     }
     let dt0 = modes
         .iter()
-        .map(|m| -m.eigenvalue.re / m.eigenvalue.norm_sqr())
+        .map(|l| -l.re / l.norm_sqr())
         .fold(LONGEST, f64::min)
         * 0.01;
-    let rho = |dt: f64| spectral_radius_with(ctrl, x, yd, dt, delay);
     let unstable = |dt: f64| {
         let r = rho(dt);
         r >= 1.0 || r.is_nan()
