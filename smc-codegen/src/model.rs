@@ -97,6 +97,10 @@ pub struct Keys<'a> {
     /// Whether `state(..)` may group states in blocks and `unknown(..)` is accepted
     /// (backstepping).
     pub backstepping: bool,
+    /// Reports option values that are not words of the option (`method = dcs`), what the
+    /// design checks, for a model that stops before its design: so a bad option is reported
+    /// together with the names that stopped it.
+    pub option_words: fn(&[(Ident, Expr)], &mut Ctxt),
 }
 
 /// Builds the model; reports every problem it finds in `cx` and returns `None` if the
@@ -146,6 +150,12 @@ pub struct Builder<'a> {
 pub const MAX_SOLVE: usize = 4;
 
 impl Builder<'_> {
+    /// `None`, after reporting the option values the design would refuse (it does not run).
+    fn fail(&mut self, col: &Collected<'_>) -> Option<Model> {
+        (self.keys.option_words)(&col.options, self.cx);
+        None
+    }
+
     /// The model of `parsed`, or `None` (with every problem in `cx`).
     fn build(&mut self, parsed: &parse::Parsed) -> Option<Model> {
         let col = self.collect(&parsed.items);
@@ -167,7 +177,7 @@ impl Builder<'_> {
                     ),
                 );
             }
-            return None;
+            return self.fail(&col);
         };
         let Some(input_names) = col.inputs.clone() else {
             if !meant(parse::INPUT) {
@@ -179,10 +189,10 @@ impl Builder<'_> {
                     ),
                 );
             }
-            return None;
+            return self.fail(&col);
         };
         if state_names.is_empty() || input_names.is_empty() || !struct_ok {
-            return None;
+            return self.fail(&col);
         }
         let (states, inputs, lets, names_ok) =
             self.declare(&params, &state_names, &input_names, &col.lets, &mut g);
@@ -252,7 +262,7 @@ impl Builder<'_> {
         // Errors that leave the model whole (a bad option, say) do not stop the structure
         // checks, so they are reported together with structural mistakes.
         if missing || fatal || !names_ok || col.blocks_broken {
-            return None;
+            return self.fail(&col);
         }
         let der: Vec<LoweredDer> = der.into_iter().map(|d| d.expect("checked")).collect();
         Some(Model {

@@ -325,6 +325,21 @@ pub fn gain_and_reference_symbols(g: &mut Graph, n: usize) -> (Vec<Sym>, Vec<Sym
 }
 
 /// `method = analytic | dsc | command_filter` (`None`: analytic).
+/// The words `method = ..` accepts.
+pub(crate) const METHODS: [&str; 3] = ["analytic", "dsc", "command_filter"];
+
+/// The error on a `method = ..` value that is none of [`METHODS`].
+pub(crate) fn unknown_method(value: &syn::Expr, word: Option<&str>, cx: &mut Ctxt) {
+    let hint = crate::option_hint(value, word, &METHODS);
+    cx.error_spanned(
+        value,
+        format!(
+            "unknown method{hint}: `method` must be `analytic` (the default: exact α̇), `dsc` \
+             (dynamic surface control) or `command_filter` (command-filtered backstepping)"
+        ),
+    );
+}
+
 pub(crate) fn method_option(m: &Model, cx: &mut Ctxt) -> Option<Method> {
     let mut method = None;
     for (key, value) in &m.options {
@@ -335,16 +350,7 @@ pub(crate) fn method_option(m: &Model, cx: &mut Ctxt) -> Option<Method> {
             Some("analytic") => {}
             Some("dsc") => method = Some(Method::Dsc),
             Some("command_filter") => method = Some(Method::CommandFilter),
-            other => {
-                let hint = crate::option_hint(value, other, &["analytic", "dsc", "command_filter"]);
-                cx.error_spanned(
-                    value,
-                    format!(
-                        "unknown method{hint}: `method` must be `analytic` (the default: exact α̇), `dsc` \
-                         (dynamic surface control) or `command_filter` (command-filtered backstepping)"
-                    ),
-                );
-            }
+            other => unknown_method(value, other, cx),
         }
         if method.is_some() && m.states.len() < 2 {
             cx.error_spanned(

@@ -43,15 +43,65 @@ impl Macro {
                 options: &[parse::METHOD],
                 output: false,
                 backstepping: true,
+                option_words: backstepping_option_words,
             },
             Macro::SlidingMode => Keys {
                 macro_name: "sliding_mode",
                 options: &[parse::SURFACE, parse::REACHING],
                 output: true,
                 backstepping: false,
+                option_words: sliding_mode_option_words,
             },
         }
     }
+}
+
+/// Each option value that is not a word of its option, reported as the design reports it
+/// (for a model that stops before its design runs).
+fn option_words(
+    options: &[(syn::Ident, syn::Expr)],
+    cx: &mut Ctxt,
+    check: &[(&str, &[&str], fn(&syn::Expr, Option<&str>, &mut Ctxt))],
+) {
+    for (key, value) in options {
+        let word = parse::as_ident(value).map(|i| i.to_string());
+        for (k, words, report) in check {
+            if key == k && !word.as_deref().is_some_and(|w| words.contains(&w)) {
+                report(value, word.as_deref(), cx);
+            }
+        }
+    }
+}
+
+fn backstepping_option_words(options: &[(syn::Ident, syn::Expr)], cx: &mut Ctxt) {
+    option_words(
+        options,
+        cx,
+        &[(
+            parse::METHOD,
+            &backstepping::METHODS,
+            backstepping::unknown_method,
+        )],
+    );
+}
+
+fn sliding_mode_option_words(options: &[(syn::Ident, syn::Expr)], cx: &mut Ctxt) {
+    option_words(
+        options,
+        cx,
+        &[
+            (
+                parse::SURFACE,
+                &sliding_mode::SURFACES,
+                sliding_mode::unknown_surface,
+            ),
+            (
+                parse::REACHING,
+                &sliding_mode::REACHINGS,
+                sliding_mode::unknown_reaching,
+            ),
+        ],
+    );
 }
 
 /// A derived law whose certificate holds, ready for emission.

@@ -498,6 +498,36 @@ struct Options {
     reaching: Reaching,
 }
 
+/// The words `surface = ..` accepts.
+pub(crate) const SURFACES: [&str; 4] = ["linear", "integral", "terminal", "nonsingular_terminal"];
+
+/// The words `reaching = ..` accepts.
+pub(crate) const REACHINGS: [&str; 2] = ["input_units", "normalized"];
+
+/// The error on a `surface = ..` value that is none of [`SURFACES`].
+pub(crate) fn unknown_surface(value: &syn::Expr, word: Option<&str>, cx: &mut Ctxt) {
+    let hint = crate::option_hint(value, word, &SURFACES);
+    cx.error_spanned(
+        value,
+        format!(
+            "unknown surface{hint}: `surface` must be `linear` (default), `integral`, `terminal` or \
+             `nonsingular_terminal`"
+        ),
+    );
+}
+
+/// The error on a `reaching = ..` value that is none of [`REACHINGS`].
+pub(crate) fn unknown_reaching(value: &syn::Expr, word: Option<&str>, cx: &mut Ctxt) {
+    let hint = crate::option_hint(value, word, &REACHINGS);
+    cx.error_spanned(
+        value,
+        format!(
+            "unknown reaching mode{hint}: `reaching` must be `input_units` (u = u_eq + sign(b)·v) \
+             or `normalized` (u = u_eq + v/b)"
+        ),
+    );
+}
+
 /// `surface = ..`, `reaching = ..` (required: the two scalings put the reaching law's gain in
 /// different units, and a default that differs with the number of inputs misled users).
 fn options(m: &Model, cx: &mut Ctxt) -> Options {
@@ -519,15 +549,7 @@ fn options(m: &Model, cx: &mut Ctxt) -> Options {
                 Some("terminal") => Surface::Terminal,
                 Some("nonsingular_terminal") => Surface::NonsingularTerminal,
                 _ => {
-                    let hint = crate::option_hint(
-                        value,
-                        word.as_deref(),
-                        &["linear", "integral", "terminal", "nonsingular_terminal"],
-                    );
-                    cx.error_spanned(
-                        value,
-                        format!("unknown surface{hint}: `surface` must be `linear` (default), `integral`, `terminal` or `nonsingular_terminal`"),
-                    );
+                    unknown_surface(value, word.as_deref(), cx);
                     Surface::Linear
                 }
             };
@@ -544,15 +566,7 @@ fn options(m: &Model, cx: &mut Ctxt) -> Options {
                 Some("input_units") => Reaching::InputUnits,
                 Some("normalized") => Reaching::Normalized,
                 _ => {
-                    let hint =
-                        crate::option_hint(value, word.as_deref(), &["input_units", "normalized"]);
-                    cx.error_spanned(
-                        value,
-                        format!(
-                            "unknown reaching mode{hint}: `reaching` must be `input_units` (u = u_eq + sign(b)·v) \
-                             or `normalized` (u = u_eq + v/b)"
-                        ),
-                    );
+                    unknown_reaching(value, word.as_deref(), cx);
                     reaching
                 }
             };

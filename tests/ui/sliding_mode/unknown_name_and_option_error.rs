@@ -1,5 +1,5 @@
-// An unknown name in `der` stops the macro before it reads its options: the misspelt
-// surface below is only reported once the model is fixed.
+// An unknown name in `der` stops the model before the design reads its options, but the
+// misspelt surface below is reported with it (an option's words need no model).
 use smc_runtime::sliding_mode;
 
 #[sliding_mode(
