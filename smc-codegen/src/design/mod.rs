@@ -56,12 +56,15 @@ impl Macro {
     }
 }
 
+/// How a design reports an option value that is none of its words.
+type Report = fn(&syn::Expr, Option<&str>, &mut Ctxt);
+
 /// Each option value that is not a word of its option, reported as the design reports it
 /// (for a model that stops before its design runs).
 fn option_words(
     options: &[(syn::Ident, syn::Expr)],
     cx: &mut Ctxt,
-    check: &[(&str, &[&str], fn(&syn::Expr, Option<&str>, &mut Ctxt))],
+    check: &[(&str, &[&str], Report)],
 ) {
     for (key, value) in options {
         let word = parse::as_ident(value).map(|i| i.to_string());
