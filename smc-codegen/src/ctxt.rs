@@ -75,14 +75,17 @@ pub fn did_you_mean<'a>(
     name: &str,
     candidates: impl IntoIterator<Item = &'a str>,
 ) -> Option<&'a str> {
-    let mut best: Option<(usize, &str)> = None;
+    // Ranked by the distance ignoring case, then by the distance itself: `Tl` means `tl`
+    // (one edit each from `l` and `tl` with case counted, and `l` came first).
+    let lower = name.to_lowercase();
+    let mut best: Option<((usize, usize), &str)> = None;
     for c in candidates {
-        let d = levenshtein(name, c);
+        let d = (levenshtein(&lower, &c.to_lowercase()), levenshtein(name, c));
         // One edit per three characters, at least one; a one-letter name suggests nothing
         // (every other one-letter name is one edit away).
         let len = name.chars().count().max(c.chars().count());
         let limit = if len < 2 { 0 } else { (len / 3).max(1) };
-        if d <= limit && best.is_none_or(|(bd, _)| d < bd) {
+        if d.0 <= limit && best.is_none_or(|(bd, _)| d < bd) {
             best = Some((d, c));
         }
     }
@@ -129,5 +132,8 @@ mod tests {
         assert_eq!(did_you_mean("x2", ["x1", "x3", "u"]), Some("x1"));
         assert_eq!(did_you_mean("flaot", ["float", "state"]), Some("float"));
         assert_eq!(did_you_mean("dcs", ["dsc", "analytic"]), Some("dsc"));
+        // Case is the cheapest difference.
+        assert_eq!(did_you_mean("Tl", ["l", "tl", "kt"]), Some("tl"));
+        assert_eq!(did_you_mean("KT", ["k", "kt"]), Some("kt"));
     }
 }
