@@ -314,7 +314,8 @@ pub struct Derived {
 /// `DERIVATION` and `OPS` constants read from that expansion (so they are the macro's, by
 /// construction).
 pub fn derive(pf: &PlantFile) -> Result<Derived, syn::Error> {
-    let (model, design) = smc_codegen::derive(pf.attr.clone(), &pf.item, pf.mac)?;
+    let (model, design) = smc_codegen::derive(pf.attr.clone(), &pf.item, pf.mac)
+        .map_err(|e| in_plant_file_terms(e, &pf.name.to_string()))?;
     let item = &pf.item;
     let tokens = smc_codegen::expand(pf.attr.clone(), quote!(#item), pf.mac);
     let file = syn::parse2::<syn::File>(tokens).map_err(|e| {
@@ -376,6 +377,26 @@ pub fn output_stem(pf: &PlantFile) -> String {
 /// Every error of `err` as rustc writes it: message, `--> file:line:column`, the line and a
 /// caret under the offending tokens. Errors without a place in the file (`Span::call_site`)
 /// point at the file's first token.
+/// The macro's messages in the terms of a plant file: its struct is made of `params(..)`,
+/// so "a field of `Pmsm`" reads "a parameter in `params(..)`", and an unknown name says that a
+/// new parameter is declared there (a name left out of `params(..)` is the usual cause).
+fn in_plant_file_terms(err: syn::Error, plant: &str) -> syn::Error {
+    let field = format!("a field of `{plant}`");
+    let mut out: Option<syn::Error> = None;
+    for e in err {
+        let mut msg = e.to_string().replace(&field, "a parameter in `params(..)`");
+        if msg.starts_with("unknown name `") {
+            msg.push_str("; a parameter is declared by listing it in `params(..)`");
+        }
+        let e = syn::Error::new(e.span(), msg);
+        match &mut out {
+            Some(all) => all.combine(e),
+            None => out = Some(e),
+        }
+    }
+    out.unwrap_or_else(|| syn::Error::new(proc_macro2::Span::call_site(), "no error"))
+}
+
 pub fn render_errors(path: &str, text: &str, err: &syn::Error) -> String {
     let lines: Vec<&str> = text.lines().collect();
     let mut out = String::new();
