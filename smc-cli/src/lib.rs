@@ -467,7 +467,8 @@ usage: smc derive <plant.smc>
 
   derive   prints the derived law (the controller's DERIVATION) and OPS
   export   writes <plant>.h and <plant>.c (--lang c) or <plant>.rs (--lang rust,
-           the Rust the macro expands to) into <dir> (default: .)
+           the Rust the macro expands to) into <dir> (default: .; created if missing),
+           <plant> being the plant's name in snake case (PmsmA: pmsm_a.h)
 
 A plant file is `backstepping Name( .. )` or `sliding_mode Name( .. )` with the macro's
 attribute items, `params(..)` (the struct's fields) and, for the C export of sliding mode,
