@@ -150,9 +150,10 @@ impl<F: Float, const M: usize> InputVector<F> for [F; M] {
 pub enum ControlError {
     /// A state or reference entry was NaN or infinite.
     NonFiniteInput,
-    /// An input gain (`g_i(x)` in backstepping, `L_g s` or the decoupling matrix in sliding
-    /// mode) is zero or too small to divide by at this state; `index` says which one
-    /// (1-based `i` of `g_i`, or the row of the decoupling matrix).
+    /// An input gain (`g_i(x)` in backstepping, the block gain `G_i` of multi-input
+    /// backstepping, `L_g s` or the decoupling matrix in sliding mode) is zero or too small
+    /// or ill-conditioned to divide by at this state; `index` says which one (1-based `i` of
+    /// `g_i` or `G_i`, or the row of the decoupling matrix).
     SingularGain {
         /// Which gain vanished.
         index: usize,
@@ -170,8 +171,7 @@ pub enum ControlError {
     /// `new` takes them: `1..=n` are the entries of the `gains` array as passed to `new`
     /// (index i is k_i, or the surface coefficient `c[i−1]` of a sliding-mode controller),
     /// and the further parameters continue after them, as each controller's `new` documents:
-    /// the weights c_1..c_n of `with_weights` (backstepping, `n+1..=2n`; `with_weights` refuses
-    /// bad ones, so only the C export, whose weights are plain members, reports them), the adaptation
+    /// the weights c_1..c_n of `with_weights` (backstepping, `n+1..=2n`), the adaptation
     /// gains γ_1..γ_p (`n+1..=n+p`), the filters (DSC: τ of filter j is `n+j`; command filter:
     /// ω_n of filter j is `n+2j−1` and ζ is `n+2j`); sliding mode: `1..=K` the entries of `c`
     /// (a surface whose coefficients are positive but whose polynomial is not Hurwitz reports
@@ -188,7 +188,11 @@ impl core::fmt::Display for ControlError {
         match self {
             ControlError::NonFiniteInput => write!(f, "a state or reference entry is not finite"),
             ControlError::SingularGain { index } => {
-                write!(f, "input gain {index} vanishes at this state")
+                write!(
+                    f,
+                    "input gain {index} vanishes or is too ill-conditioned to divide by at this state \
+                     (g_i, the block gain G_i, or row i of the decoupling matrix)"
+                )
             }
             ControlError::NonFiniteOutput => write!(f, "the control overflowed"),
             ControlError::InvalidStep => {

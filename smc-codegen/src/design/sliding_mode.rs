@@ -559,7 +559,8 @@ fn options(m: &Model, cx: &mut Ctxt) -> Options {
                     cx.error_spanned(
                         value,
                         "with several inputs the reaching term is always normalized by the decoupling matrix \
-                         (`u = u_eq + B⁻¹ v`): `reaching = input_units` has no direction-safe meaning; remove it",
+                         (`u = u_eq + B⁻¹ v`): `reaching = input_units` has no direction-safe meaning; write \
+                         `reaching = normalized` (each reaching law's gain is then in units of its ṡ_j)",
                     );
                     Reaching::Normalized
                 }
