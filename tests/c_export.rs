@@ -2124,9 +2124,9 @@ pub struct CoupledScaled {
 }
 
 /// The weakest row of a refused B, as the Rust solve reports it: with `ẋ2 = (x1 u1 + u2)/d`,
-/// B = [[1, x1], [x1/d, 1/d]] is singular at x1 = ±1 and its second row is the smaller for
-/// d > 1, the larger for d < 1; d = 0 makes it infinite (a non-finite pivot) and d = NaN makes
-/// it NaN (a NaN norm counts as the smallest).
+/// B = [[1, x1], [x1/d, 1/d]] is singular at x1 = ±1, its second row the smaller for d > 1
+/// and the larger for d < 1 (which `decoupling::weakest_row` ignores: it compares unit rows);
+/// d = 0 makes the second row infinite and d = NaN makes it NaN (named at once).
 #[test]
 fn weakest_row_agrees() {
     let text = COUPLED
@@ -2159,7 +2159,9 @@ fn weakest_row_agrees() {
         }
     }
     eprintln!("coupled, scaled: (d, code): count {codes:?}");
-    for (d, row) in [("2", 2), ("0.5", 1), ("0", 1), ("NaN", 2)] {
+    // The refused row does not depend on the rows' scale (d): at x1 = ±1 the two rows are
+    // collinear and the first is named, whatever d; with d = 0 or NaN row 2 is not finite.
+    for (d, row) in [("2", 1), ("0.5", 1), ("0", 2), ("NaN", 2)] {
         assert!(
             codes.get(&(d.to_string(), row)).is_some_and(|&n| n > 50),
             "d = {d} refuses row {row}: {codes:?}"

@@ -100,9 +100,86 @@ pub fn hadamard_ratio_arrays<F: MatrixFloat, const M: usize>(b: &[[F; M]; M]) ->
     hadamard_ratio(&SMatrix::<F, M, M>::from_fn(|i, j| b[i][j]))
 }
 
+/// The 1-based row of `b` nearest to a combination of the others: the least distance from
+/// its unit vector to the span of the other rows' unit vectors (invariant to each row's scale,
+/// as `η` is). A row that is zero or not finite is the weakest at once (the first such).
+/// Where rows are collinear, one of them is named, not a healthy row of small norm (a
+/// gimbal-locked attitude loop's two collinear rows grow to 1e18 while the third stays 110).
+/// The span is built by modified Gram–Schmidt, skipping vectors within `16 ε` of it; ties go
+/// to the first row. `O(M⁴)` with fixed bounds, no allocation.
+pub fn weakest_row<F: MatrixFloat, const M: usize>(b: &SMatrix<F, M, M>) -> usize {
+    let mut n = [[F::ZERO; M]; M];
+    for i in 0..M {
+        let mut s = F::ZERO;
+        for j in 0..M {
+            s += b[(i, j)] * b[(i, j)];
+        }
+        let norm = s.sqrt();
+        if !(norm.is_finite() && norm > F::ZERO) {
+            return i + 1;
+        }
+        for j in 0..M {
+            n[i][j] = b[(i, j)] / norm;
+        }
+    }
+    let tol = F::EPSILON * F::from_f64(16.0);
+    let mut weakest = 0;
+    let mut smallest = F::INFINITY;
+    for i in 0..M {
+        let mut q = [[F::ZERO; M]; M];
+        let mut k = 0;
+        for (o, row) in n.iter().enumerate() {
+            if o == i {
+                continue;
+            }
+            let mut v = *row;
+            for qp in q.iter().take(k) {
+                let mut d = F::ZERO;
+                for j in 0..M {
+                    d += qp[j] * v[j];
+                }
+                for j in 0..M {
+                    v[j] -= d * qp[j];
+                }
+            }
+            let mut s = F::ZERO;
+            for vj in &v {
+                s += *vj * *vj;
+            }
+            let len = s.sqrt();
+            if len > tol {
+                for j in 0..M {
+                    q[k][j] = v[j] / len;
+                }
+                k += 1;
+            }
+        }
+        let mut r = n[i];
+        for qp in q.iter().take(k) {
+            let mut d = F::ZERO;
+            for j in 0..M {
+                d += qp[j] * r[j];
+            }
+            for j in 0..M {
+                r[j] -= d * qp[j];
+            }
+        }
+        let mut s = F::ZERO;
+        for rj in &r {
+            s += *rj * *rj;
+        }
+        let residual = s.sqrt();
+        if residual < smallest {
+            smallest = residual;
+            weakest = i;
+        }
+    }
+    weakest + 1
+}
+
 /// Solves `B u = r`; `Err(SingularGain { index })` when `η(B) < min_ratio` (or `B` is not
-/// finite), with `index` the 1-based row of smallest norm (the surface the inputs move least);
-/// `Err(NonFiniteOutput)` if the solution overflows.
+/// finite), with `index` the [`weakest_row`]; `Err(NonFiniteOutput)` if the solution
+/// overflows.
 pub fn solve<F: MatrixFloat, const M: usize>(
     b: &SMatrix<F, M, M>,
     r: &SVector<F, M>,
@@ -116,19 +193,9 @@ pub fn solve<F: MatrixFloat, const M: usize>(
             Some(core::cmp::Ordering::Greater | core::cmp::Ordering::Equal)
         );
     if !accepted {
-        let mut weakest = 0;
-        let mut smallest = F::INFINITY;
-        for i in 0..M {
-            let mut s = F::ZERO;
-            for j in 0..M {
-                s += b[(i, j)].abs();
-            }
-            if s < smallest || s.is_nan() {
-                smallest = s;
-                weakest = i;
-            }
-        }
-        return Err(ControlError::SingularGain { index: weakest + 1 });
+        return Err(ControlError::SingularGain {
+            index: weakest_row(b),
+        });
     }
     for i in 0..M {
         if !x[i].is_finite() {
@@ -152,6 +219,45 @@ pub fn solve_arrays<F: MatrixFloat, const M: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The weakest row is a collinear one, whatever the rows' scale: at gimbal lock a ZYX
+    /// attitude loop's decoupling matrix has two collinear rows of norm ~1e18 and a healthy
+    /// third of norm ~110, which the smallest-norm rule named.
+    #[test]
+    fn weakest_row_is_a_dependent_row_not_a_small_one() {
+        let b = SMatrix::<f64, 3, 3>::new(
+            1.0e18, 2.0e18, 0.5e18, //
+            30.0, -80.0, 70.0, //
+            -2.0e18, -4.0e18, -1.0e18,
+        );
+        let w = weakest_row(&b);
+        assert!(w == 1 || w == 3, "{w}");
+        assert_eq!(
+            solve(&b, &SVector::<f64, 3>::zeros(), 1e-8),
+            Err(ControlError::SingularGain { index: w })
+        );
+        // Scaling a row changes nothing; a zero or non-finite row is named at once.
+        let mut scaled = b;
+        for j in 0..3 {
+            scaled[(0, j)] *= 1e-30;
+        }
+        assert_eq!(weakest_row(&scaled), w);
+        let mut zero = b;
+        for j in 0..3 {
+            zero[(1, j)] = 0.0;
+        }
+        assert_eq!(weakest_row(&zero), 2);
+        let mut nan = b;
+        nan[(2, 1)] = f64::NAN;
+        assert_eq!(weakest_row(&nan), 3);
+        // Independent rows: the row nearest the others' span.
+        let c = SMatrix::<f64, 3, 3>::new(
+            1.0, 0.0, 0.0, //
+            0.0, 1.0, 0.0, //
+            1.0, 1.0, 0.01,
+        );
+        assert_eq!(weakest_row(&c), 3);
+    }
 
     #[test]
     fn solves_a_well_conditioned_system() {

@@ -77,6 +77,9 @@ impl Target {
             } else if let Some(r) = rest.strip_prefix("$MAX") {
                 out.push_str(&self.max());
                 rest = r;
+            } else if let Some(r) = rest.strip_prefix("$EPS") {
+                out.push_str(&self.epsilon());
+                rest = r;
             } else if let Some(r) = rest.strip_prefix('@') {
                 let end = r
                     .find(|c: char| !c.is_ascii_alphanumeric())
@@ -1154,39 +1157,112 @@ static inline $T $P_hadamard_ratio_{m}(const $T b[{m}][{m}])
     )
 }
 
-/// `decoupling::solve_arrays` for an m×m system, step for step: [`eliminate`], the acceptance
-/// test `ratio` finite and `≥ min_ratio` (a NaN threshold refuses), the weakest row (smallest
-/// Σ_k |B_jk|, a NaN sum taken as the weakest) on refusal, then every entry finite.
+/// `decoupling::weakest_row` and `decoupling::solve_arrays` for an m×m system, step for step:
+/// the weakest row (unit rows, modified Gram–Schmidt on the others, the least residual; a zero
+/// or non-finite row at once), [`eliminate`], the acceptance test `ratio` finite and
+/// `≥ min_ratio` (a NaN threshold refuses), the weakest row on refusal, then every entry
+/// finite.
 fn solve(m: usize) -> String {
     format!(
         "\
+/* decoupling::weakest_row: the 1-based row of B nearest to a combination of the others (the
+ * least distance from its unit vector to the span of the others'), a zero or non-finite row
+ * at once; ties to the first. */
+static inline int $P_weakest_row_{m}(const $T b[{m}][{m}])
+{{
+    $T n[{m}][{m}];
+    $T q[{m}][{m}];
+    $T v[{m}];
+    const $T tol = $EPS * L(16.0);
+    $T smallest = ($T)INFINITY;
+    int weakest = 0;
+    int i, j, o, p, k;
+    for (i = 0; i < {m}; i++) {{
+        $T s = L(0.0);
+        $T norm;
+        for (j = 0; j < {m}; j++) {{
+            s += b[i][j] * b[i][j];
+        }}
+        norm = @sqrt(s);
+        if (!(isfinite(norm) && norm > L(0.0))) {{
+            return i + 1;
+        }}
+        for (j = 0; j < {m}; j++) {{
+            n[i][j] = b[i][j] / norm;
+        }}
+    }}
+    for (i = 0; i < {m}; i++) {{
+        $T s;
+        $T residual;
+        k = 0;
+        for (o = 0; o < {m}; o++) {{
+            $T len;
+            if (o == i) {{
+                continue;
+            }}
+            for (j = 0; j < {m}; j++) {{
+                v[j] = n[o][j];
+            }}
+            for (p = 0; p < k; p++) {{
+                $T d = L(0.0);
+                for (j = 0; j < {m}; j++) {{
+                    d += q[p][j] * v[j];
+                }}
+                for (j = 0; j < {m}; j++) {{
+                    v[j] -= d * q[p][j];
+                }}
+            }}
+            s = L(0.0);
+            for (j = 0; j < {m}; j++) {{
+                s += v[j] * v[j];
+            }}
+            len = @sqrt(s);
+            if (len > tol) {{
+                for (j = 0; j < {m}; j++) {{
+                    q[k][j] = v[j] / len;
+                }}
+                k++;
+            }}
+        }}
+        for (j = 0; j < {m}; j++) {{
+            v[j] = n[i][j];
+        }}
+        for (p = 0; p < k; p++) {{
+            $T d = L(0.0);
+            for (j = 0; j < {m}; j++) {{
+                d += q[p][j] * v[j];
+            }}
+            for (j = 0; j < {m}; j++) {{
+                v[j] -= d * q[p][j];
+            }}
+        }}
+        s = L(0.0);
+        for (j = 0; j < {m}; j++) {{
+            s += v[j] * v[j];
+        }}
+        residual = @sqrt(s);
+        if (residual < smallest) {{
+            smallest = residual;
+            weakest = i;
+        }}
+    }}
+    return weakest + 1;
+}}
+
 /* decoupling::solve_arrays: B u = r. Returns $UP_OK with u written; i > 0 (SingularGain, u
- * untouched) when the Hadamard ratio of B is not finite or below min_ratio, i the 1-based row
- * of smallest Σ_k |B_ik| (the surface the inputs move least); $UP_NON_FINITE_OUTPUT (u
- * untouched) when the solution overflows. */
+ * untouched) when the Hadamard ratio of B is not finite or below min_ratio, i the weakest row
+ * ($P_weakest_row_{m}); $UP_NON_FINITE_OUTPUT (u untouched) when the solution overflows. */
 static inline int $P_solve_{m}(const $T b[{m}][{m}], const $T r[{m}], $T min_ratio, $T u[{m}])
 {{
     $T x[{m}];
     $T ratio;
-    int i, j;
+    int i;
     for (i = 0; i < {m}; i++) {{
         x[i] = r[i];
     }}
     ratio = $P_eliminate_{m}(b, x);
     if (!(isfinite(ratio) && ratio >= min_ratio)) {{
-        int weakest = 0;
-        $T smallest = ($T)INFINITY;
-        for (i = 0; i < {m}; i++) {{
-            $T s = L(0.0);
-            for (j = 0; j < {m}; j++) {{
-                s += @fabs(b[i][j]);
-            }}
-            if (s < smallest || isnan(s)) {{
-                smallest = s;
-                weakest = i;
-            }}
-        }}
-        return weakest + 1;
+        return $P_weakest_row_{m}(b);
     }}
     for (i = 0; i < {m}; i++) {{
         if (!isfinite(x[i])) {{

@@ -290,10 +290,11 @@ impl<'a> Mimo<'a> {
         )
     }
 
-    /// The locals of a step.
+    /// The locals of a step (`sol` zeroed: it is read only after a solve that wrote it, which
+    /// GCC's -Wmaybe-uninitialized cannot see through the weakest-row search).
     fn locals(&self) -> String {
         let (ty, mm, k) = (self.ty, self.mm, self.k);
-        format!("{ty} out[{k}];\n{ty} rhs[{mm}];\n{ty} sol[{mm}];\nint j;\nint e;\n")
+        format!("{ty} out[{k}];\n{ty} rhs[{mm}];\n{ty} sol[{mm}] = {{0}};\nint j;\nint e;\n")
     }
 
     /// Without state: `control_checked` is the Rust `step` without the held output.
