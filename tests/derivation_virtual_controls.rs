@@ -54,6 +54,28 @@ pub struct SpeedAdaptive {
     pub ke: f64,
 }
 
+// The two-link arm of tests/backstepping_blocks.rs (blocks [q1, q2], [w1, w2]).
+#[backstepping(
+    state([q1, q2], [w1, w2]),
+    input(t1, t2),
+    der(q1) = w1,
+    der(q2) = w2,
+    der(w1) = (a3 * (t1 + a2 * q2.sin() * (2.0 * w1 * w2 + w2 * w2) - b1 * q1.cos() - b2 * (q1 + q2).cos())
+        - (a3 + a2 * q2.cos()) * (t2 - a2 * q2.sin() * w1 * w1 - b2 * (q1 + q2).cos()))
+        / ((a1 + 2.0 * a2 * q2.cos()) * a3 - (a3 + a2 * q2.cos()) * (a3 + a2 * q2.cos())),
+    der(w2) = ((a1 + 2.0 * a2 * q2.cos()) * (t2 - a2 * q2.sin() * w1 * w1 - b2 * (q1 + q2).cos())
+        - (a3 + a2 * q2.cos()) * (t1 + a2 * q2.sin() * (2.0 * w1 * w2 + w2 * w2) - b1 * q1.cos() - b2 * (q1 + q2).cos()))
+        / ((a1 + 2.0 * a2 * q2.cos()) * a3 - (a3 + a2 * q2.cos()) * (a3 + a2 * q2.cos())),
+)]
+#[derive(Clone, Copy, Debug)]
+pub struct Arm {
+    pub a1: f64,
+    pub a2: f64,
+    pub a3: f64,
+    pub b1: f64,
+    pub b2: f64,
+}
+
 /// The identifiers of the right-hand side of the definition `name = …`.
 fn names_in(derivation: &str, name: &str) -> Vec<String> {
     let line = derivation
@@ -95,6 +117,35 @@ fn check(derivation: &str, states: &[&str], alpha_dot: bool) {
             }
         }
     }
+}
+
+/// Blocks: α_k (the virtual control of w_k) reads q1, q2 only, α̇_k no input, and no
+/// definition subtracts a quantity from itself (`α̇₁ = h₂ − h₂ + …` was printed: the law's
+/// ẋ − ż, two nodes of one value).
+#[test]
+fn block_virtual_controls_are_printed_free_of_the_next_block() {
+    let d = ArmBackstepping::DERIVATION;
+    for k in ["α₁", "α₂"] {
+        let a = names_in(d, k);
+        assert!(!a.iter().any(|w| w == "w1" || w == "w2"), "{k}: {a:?}\n{d}");
+        let ad = names_in(d, &format!("{}̇{}", &k[..k.len() - 3], &k[k.len() - 3..]));
+        assert!(
+            !ad.iter().any(|w| w == "t1" || w == "t2"),
+            "{k}̇: {ad:?}\n{d}"
+        );
+    }
+    for line in d.lines().filter(|l| !l.starts_with("//")) {
+        let words: Vec<&str> = line.split(' ').collect();
+        for w in words.windows(3) {
+            assert!(
+                !(w[1] == "−"
+                    && w[0].trim_start_matches('(') == w[2].trim_end_matches(')')
+                    && w[0].starts_with('h')),
+                "{line}"
+            );
+        }
+    }
+    check(d, &[], false);
 }
 
 #[test]

@@ -64,7 +64,7 @@ pub struct BlockLaw {
 }
 
 /// Symbols of the gains (state order: `k₁..k_N`) and of the references, output by output
-/// (`yd⁽ʲ⁾ₖ`), laid out flat as `[y1, ẏ1, …, y1⁽ᴮ⁾, y2, …]`.
+/// (`yd[j]ₖ`, output j's k-th derivative), laid out flat as `[y1, ẏ1, …, y1⁽ᴮ⁾, y2, …]`.
 pub fn symbols(g: &mut Graph, n: usize, m: usize, blocks: usize) -> (Vec<Sym>, Vec<Vec<Sym>>) {
     let k = (1..=n)
         .map(|i| g.sym(&format!("k{}", subscript(i))))
@@ -72,7 +72,7 @@ pub fn symbols(g: &mut Graph, n: usize, m: usize, blocks: usize) -> (Vec<Sym>, V
     let yd = (1..=m)
         .map(|j| {
             (0..=blocks)
-                .map(|i| g.sym(&format!("yd⁽{j}⁾{}", subscript(i))))
+                .map(|i| g.sym(&format!("yd[{j}]{}", subscript(i))))
                 .collect()
         })
         .collect();

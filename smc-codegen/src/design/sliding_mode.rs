@@ -450,8 +450,9 @@ fn fresh(g: &mut Graph, preferred: &str) -> Sym {
     g.sym(&name)
 }
 
-/// Symbols for coefficients (`c₀…` or `c⁽ʲ⁾ᵢ`), references (`yd₀…` or `yd⁽ʲ⁾ᵢ`) and the
-/// variant's parameter (γ or λ), given the relative degrees.
+/// Symbols for coefficients (`c₀…` or `c[j]ᵢ`), references (`yd₀…` or `yd[j]ᵢ`, output j's
+/// i-th derivative: a bracket, not a superscript, which the text uses for derivatives as in
+/// `y₁⁽¹⁾`) and the variant's parameter (γ or λ), given the relative degrees.
 pub fn symbols(
     g: &mut Graph,
     r: &[usize],
@@ -460,7 +461,7 @@ pub fn symbols(
     let multi = r.len() > 1;
     let tag = |j: usize| {
         if multi {
-            format!("⁽{}⁾", j + 1)
+            format!("[{}]", j + 1)
         } else {
             String::new()
         }

@@ -29,28 +29,45 @@ pub(crate) fn readable(g: &mut Graph, e: Id) -> Id {
 /// `ẋ_{i+1} − ż_{i+1}` that cancels in the law's. Either falls back to the law's node where
 /// it cannot be formed (α̇ through a discontinuous function) or is not smaller to print.
 pub(crate) fn virtual_control_forms(m: &mut Model, law: &Law, i: usize) -> (Id, Id) {
+    let next = [m.states[i + 1].sym];
+    free_forms(m, law.alpha[i], law.alpha_dot[i], &next, &[&law.yd])
+}
+
+/// [`virtual_control_forms`] for a virtual control `alpha` free of the states `next` (which
+/// its law's node reads and cancels: the next state, or the whole next block), `alpha_dot`
+/// the law's α̇, and the references `yd`, each a list `[y, ẏ, …]` shifted along itself.
+pub(crate) fn free_forms(
+    m: &mut Model,
+    alpha: Id,
+    alpha_dot: Id,
+    next: &[smc_symbolic::Sym],
+    yd: &[&[smc_symbolic::Sym]],
+) -> (Id, Id) {
     let g = &mut m.graph;
-    let next = g.sym_node(m.states[i + 1].sym);
     let zero = g.zero();
     let mut map = smc_symbolic::FxHashMap::default();
-    map.insert(next, zero);
-    let alpha = g.substitute(law.alpha[i], &map);
+    for &s in next {
+        map.insert(g.sym_node(s), zero);
+    }
+    let alpha = g.substitute(alpha, &map);
     let alpha = readable(g, alpha);
     let mut field = smc_symbolic::VectorField::new(smc_symbolic::Rate::Zero);
     for (x, &d) in m.states.iter().zip(&m.der) {
         field.set_expr(x.sym, d);
     }
-    for w in law.yd.windows(2) {
-        let next = g.sym_node(w[1]);
-        field.set_expr(w[0], next);
-    }
-    if let Some(&last) = law.yd.last() {
-        field.set(last, smc_symbolic::Rate::Unknown);
+    for list in yd {
+        for w in list.windows(2) {
+            let next = g.sym_node(w[1]);
+            field.set_expr(w[0], next);
+        }
+        if let Some(&last) = list.last() {
+            field.set(last, smc_symbolic::Rate::Unknown);
+        }
     }
     for u in &m.inputs {
         field.set(u.sym, smc_symbolic::Rate::Unknown);
     }
-    let fallback = readable(g, law.alpha_dot[i]);
+    let fallback = readable(g, alpha_dot);
     let alpha_dot = match smc_symbolic::Lie::new(field).apply(g, alpha) {
         Ok(d) => {
             let d = readable(g, d);

@@ -33,11 +33,26 @@ pub fn derivation(m: &mut Model, p: &BlockStrictFeedback, law: &BlockLaw) -> Str
         blocks.join(" "),
         inputs.join(", ")
     ));
+    // α_k free of the block of the state it is the virtual control of (state mm + k), which
+    // the law's node reads and cancels; α̇_k as the Lie derivative of that form (as for a
+    // single input).
+    let yd_lists: Vec<&[Sym]> = law.yd.iter().map(Vec::as_slice).collect();
+    let forms: Vec<(Id, Id)> = (0..law.alpha.len())
+        .map(|i| {
+            let block = (mm + i) / mm;
+            let next: Vec<Sym> = m.states[block * mm..(block + 1) * mm]
+                .iter()
+                .map(|s| s.sym)
+                .collect();
+            super::backstepping::free_forms(m, law.alpha[i], law.alpha_dot[i], &next, &yd_lists)
+        })
+        .collect();
+    let g = &mut m.graph;
     let mut roots: Vec<(String, Id)> = Vec::new();
     for (i, &z) in law.z.iter().enumerate() {
         roots.push((format!("z{}", subscript(i + 1)), z));
     }
-    for (i, (&a, &ad)) in law.alpha.iter().zip(&law.alpha_dot).enumerate() {
+    for (i, &(a, ad)) in forms.iter().enumerate() {
         roots.push((format!("α{}", subscript(i + 1)), a));
         roots.push((format!("α̇{}", subscript(i + 1)), ad));
     }
