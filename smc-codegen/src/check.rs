@@ -532,11 +532,14 @@ pub fn block_strict_feedback(
         }
         let g = &mut m.graph;
         let mut row = Vec::with_capacity(mm);
+        // The symbol of block i + 1 (or input) that does not enter affinely, for the span.
+        let mut culprit = None;
         for &c in &next {
             let gic = match g.diff(d, c) {
                 Ok(x) => x,
                 Err(_) => {
                     row_ok = false;
+                    culprit = Some(c);
                     break;
                 }
             };
@@ -547,6 +550,7 @@ pub fn block_strict_feedback(
             });
             if !affine {
                 row_ok = false;
+                culprit = Some(c);
                 break;
             }
             row.push(gic);
@@ -563,8 +567,14 @@ pub fn block_strict_feedback(
             } else {
                 format!("blocks 1..{}", b + 1)
             };
-            cx.error_spanned(
-                &m.der_src[i],
+            // On the first occurrence of the symbol that enters non-affinely (the element of a
+            // vector `der([..]) = [..]`, not the whole vector).
+            let at = culprit.map_or_else(
+                || syn::spanned::Spanned::span(&m.der_src[i]),
+                |c| occurrence(m, i, c),
+            );
+            cx.error_at(
+                at,
                 format!(
                     "`der({state})` must be affine in {names} ({what}): write it as f + G·{x_next} with f and G \
                      depending on {upto} only"
