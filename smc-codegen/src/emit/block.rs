@@ -237,7 +237,11 @@ pub fn expand(m: &mut Model, p: &BlockStrictFeedback, law: &BlockLaw) -> TokenSt
             pub gains: [#f; #nn],
             /// An input matrix G_i whose Hadamard ratio |det G_i|/Π‖rows of G_i‖ is below this
             /// counts as singular in [`Self::control_checked`] and [`Self::step`] (default √ε;
-            /// the ratio is 1 for orthogonal rows and does not depend on the rows' units).
+            /// the ratio is 1 for orthogonal rows and does not depend on the rows' units). The
+            /// default only refuses what cannot be divided by: near a singular configuration the
+            /// ratio falls like the distance to it (a ZYX attitude block: ≈ cos θ, so √ε lets
+            /// θ come within 1.5e-8 rad of ±90° and the torques grow like 1/cos θ) — set it to
+            /// what your actuators can follow (e.g. 0.05 refuses |θ| beyond ≈ 87°).
             pub min_conditioning: #f,
             last: #u_ty,
             fault: ::core::option::Option<::smc_runtime::ControlError>,

@@ -422,7 +422,10 @@ pub fn expand(m: &mut Model, law: &SmcLaw, reaching: Reaching) -> TokenStream {
         (
             quote!(
                 /// The decoupling matrix is refused when its Hadamard ratio |det B|/Π‖B_j‖ is
-                /// below this (default √ε; see `smc_runtime::decoupling`).
+                /// below this (default √ε; see `smc_runtime::decoupling`). The default only refuses
+                /// what cannot be divided by; near a singular configuration the ratio falls like
+                /// the distance to it and u_eq grows like its inverse, so set a threshold your
+                /// actuators can follow.
                 pub min_conditioning: #f,
             ),
             quote!(min_conditioning: ::smc_runtime::__private::default_min_ratio(),),

@@ -40,6 +40,16 @@
 //! (spectral radius below 1 on a grid of periods up to `margin × dt`, then confirmed with
 //! [`super::max_stable_period_with`]) and, for that `κ`, the filter with the smallest spectral
 //! radius at `dt`.
+//!
+//! # Scope
+//!
+//! Single-input backstepping only (`Linearization<N, R, 1, 0>` for the analytic design,
+//! `Linearization<N, R, 1, Q>` for the filtered ones): the weighted Lyapunov function and the
+//! scalar couplings `ρ_i` are those of a chain. Multi-input (block) backstepping has no
+//! `with_weights` and no design here — its gains are chosen by hand and checked with
+//! [`super::max_stable_period`], which works for any number of inputs; so is sliding mode.
+//! Passing such a controller fails to compile with a trait-bound error naming
+//! `Linearization<N, R, 1, _>`.
 
 use smc_runtime::{Float, Linearization};
 
