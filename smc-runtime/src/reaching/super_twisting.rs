@@ -14,8 +14,12 @@ use crate::{Float, ReachingLaw};
 ///
 /// On `ṡ = v + d` with `|ḋ| ≤ L`, `s = ṡ = 0` is reached in finite time in continuous time
 /// (e.g. `α = 1.5√L`, `β = 1.1L`, [`SuperTwisting::from_lipschitz`]) and `w → −d`. Sampled at
-/// `dt`, explicit Euler leaves a residual oscillation of order `dt²` in `s` and `dt` in `v`;
-/// [`SuperTwistingImplicit`] removes it.
+/// `dt`, explicit Euler leaves a residual oscillation of order `dt²` in `s` and `dt` in `v`.
+/// [`SuperTwistingImplicit`] removes that oscillation without a disturbance (s = 0 exactly
+/// after the reaching phase); with one it trades it for an offset of order `dt` in `s`
+/// (`|s| ≤ dt·sup|d|`, see its docs) — a new user measured sup|s| 1.1e-5 (explicit) against
+/// 1.4e-3 (implicit) at 1 kHz with |ḋ| ≤ 2.5. Choose the implicit law to stop chattering of
+/// the control, the explicit one for the smallest |s| under a disturbance.
 ///
 /// Non-finite `s` returns the integral term `w` and holds it.
 #[derive(Clone, Copy, Debug, PartialEq)]
