@@ -121,6 +121,19 @@ impl Graph {
                 })
                 .collect();
             let env = |s: Sym| point.iter().find(|p| p.0 == s).map_or(f64::NAN, |p| p.1);
+            // f64 first: where it stays finite, normal and passes, the extended-exponent
+            // evaluation (the same mantissa arithmetic, several times slower) would agree;
+            // anything else is decided by that evaluation.
+            let (v64, s64) = self.eval_with_scale_on(&order, e, &env);
+            let f64_ok = v64.is_finite() && s64.is_finite();
+            if f64_ok && s64 >= f64::MIN_POSITIVE {
+                let rel = v64.abs() / s64;
+                if rel <= sampler.rel_tol {
+                    finite += 1;
+                    max_relative = max_relative.max(rel);
+                    continue;
+                }
+            }
             let (value, scale) = self.eval_wide_with_scale_on(&order, e, &env);
             if !value.is_finite() || !scale.is_finite() {
                 continue;
@@ -135,8 +148,7 @@ impl Graph {
                 };
             }
             max_relative = max_relative.max(rel);
-            let (v64, s64) = self.eval_with_scale_on(&order, e, &env);
-            f64_failures += usize::from(!v64.is_finite() || !s64.is_finite());
+            f64_failures += usize::from(!f64_ok);
         }
         if finite < sampler.points {
             return ZeroTest::Inconclusive { tried, finite };
