@@ -133,20 +133,7 @@ pub fn weakest_row<F: MatrixFloat, const M: usize>(b: &SMatrix<F, M, M>) -> usiz
                 continue;
             }
             let mut v = *row;
-            for qp in q.iter().take(k) {
-                let mut d = F::ZERO;
-                for j in 0..M {
-                    d += qp[j] * v[j];
-                }
-                for j in 0..M {
-                    v[j] -= d * qp[j];
-                }
-            }
-            let mut s = F::ZERO;
-            for vj in &v {
-                s += *vj * *vj;
-            }
-            let len = s.sqrt();
+            let len = project_out(&q[..k], &mut v);
             if len > tol {
                 for j in 0..M {
                     q[k][j] = v[j] / len;
@@ -155,26 +142,32 @@ pub fn weakest_row<F: MatrixFloat, const M: usize>(b: &SMatrix<F, M, M>) -> usiz
             }
         }
         let mut r = n[i];
-        for qp in q.iter().take(k) {
-            let mut d = F::ZERO;
-            for j in 0..M {
-                d += qp[j] * r[j];
-            }
-            for j in 0..M {
-                r[j] -= d * qp[j];
-            }
-        }
-        let mut s = F::ZERO;
-        for rj in &r {
-            s += *rj * *rj;
-        }
-        let residual = s.sqrt();
+        let residual = project_out(&q[..k], &mut r);
         if residual < smallest {
             smallest = residual;
             weakest = i;
         }
     }
     weakest + 1
+}
+
+/// `v` less its components along the orthonormal rows `q` (one modified Gram–Schmidt step),
+/// and the length of what is left.
+fn project_out<F: MatrixFloat, const M: usize>(q: &[[F; M]], v: &mut [F; M]) -> F {
+    for qp in q {
+        let mut d = F::ZERO;
+        for j in 0..M {
+            d += qp[j] * v[j];
+        }
+        for j in 0..M {
+            v[j] -= d * qp[j];
+        }
+    }
+    let mut s = F::ZERO;
+    for vj in v.iter() {
+        s += *vj * *vj;
+    }
+    s.sqrt()
 }
 
 /// Solves `B u = r`; `Err(SingularGain { index })` when `η(B) < min_ratio` (or `B` is not

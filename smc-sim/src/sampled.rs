@@ -276,11 +276,32 @@ pub fn spectral_radius_with<C, const N: usize, const R: usize, const M: usize, c
 where
     C: Linearization<N, R, M, Q>,
 {
+    sampled_radius(ctrl, x, yd, dt, delay, &[])
+}
+
+/// The spectral radius of the sampled loop without the states `drop` ([`deflated`]); NaN for
+/// a `dt` that is negative or not finite.
+fn sampled_radius<C, const N: usize, const R: usize, const M: usize, const Q: usize>(
+    ctrl: &C,
+    x: &[C::Float; N],
+    yd: &[C::Float; R],
+    dt: f64,
+    delay: Delay,
+    drop: &[usize],
+) -> f64
+where
+    C: Linearization<N, R, M, Q>,
+{
     if !(dt.is_finite() && dt >= 0.0) {
         return f64::NAN;
     }
     let lin = ctrl.linearize(x, yd, C::Float::from_f64(dt));
-    radius(&loop_matrix(&lin, dt, delay))
+    let m = loop_matrix(&lin, dt, delay);
+    if drop.is_empty() {
+        radius(&m)
+    } else {
+        radius(&deflated(&m, drop))
+    }
 }
 
 /// Entries of a loop matrix at most this fraction of its largest are rounding residue for
@@ -390,11 +411,7 @@ where
     let neutral = neutral_states(ctrl, x, yd);
     let modes = eigenvalues(&deflated(&continuous_loop_matrix(ctrl, x, yd), &neutral));
     scan(&modes, |dt| {
-        if !(dt.is_finite() && dt >= 0.0) {
-            return f64::NAN;
-        }
-        let lin = ctrl.linearize(x, yd, C::Float::from_f64(dt));
-        radius(&deflated(&loop_matrix(&lin, dt, delay), &neutral))
+        sampled_radius(ctrl, x, yd, dt, delay, &neutral)
     })
 }
 

@@ -1165,6 +1165,27 @@ static inline $T $P_hadamard_ratio_{m}(const $T b[{m}][{m}])
 fn solve(m: usize) -> String {
     format!(
         "\
+/* decoupling::project_out: v less its components along the k orthonormal rows of q (one
+ * modified Gram–Schmidt step); returns the length of what is left. */
+static inline $T $P_project_out_{m}($T q[{m}][{m}], int k, $T v[{m}])
+{{
+    $T s = L(0.0);
+    int j, p;
+    for (p = 0; p < k; p++) {{
+        $T d = L(0.0);
+        for (j = 0; j < {m}; j++) {{
+            d += q[p][j] * v[j];
+        }}
+        for (j = 0; j < {m}; j++) {{
+            v[j] -= d * q[p][j];
+        }}
+    }}
+    for (j = 0; j < {m}; j++) {{
+        s += v[j] * v[j];
+    }}
+    return @sqrt(s);
+}}
+
 /* decoupling::weakest_row: the 1-based row of B nearest to a combination of the others (the
  * least distance from its unit vector to the span of the others'), a zero or non-finite row
  * at once; ties to the first. */
@@ -1176,7 +1197,7 @@ static inline int $P_weakest_row_{m}(const $T b[{m}][{m}])
     const $T tol = $EPS * L(16.0);
     $T smallest = ($T)INFINITY;
     int weakest = 0;
-    int i, j, o, p, k;
+    int i, j, o, k;
     for (i = 0; i < {m}; i++) {{
         $T s = L(0.0);
         $T norm;
@@ -1192,7 +1213,6 @@ static inline int $P_weakest_row_{m}(const $T b[{m}][{m}])
         }}
     }}
     for (i = 0; i < {m}; i++) {{
-        $T s;
         $T residual;
         k = 0;
         for (o = 0; o < {m}; o++) {{
@@ -1203,20 +1223,7 @@ static inline int $P_weakest_row_{m}(const $T b[{m}][{m}])
             for (j = 0; j < {m}; j++) {{
                 v[j] = n[o][j];
             }}
-            for (p = 0; p < k; p++) {{
-                $T d = L(0.0);
-                for (j = 0; j < {m}; j++) {{
-                    d += q[p][j] * v[j];
-                }}
-                for (j = 0; j < {m}; j++) {{
-                    v[j] -= d * q[p][j];
-                }}
-            }}
-            s = L(0.0);
-            for (j = 0; j < {m}; j++) {{
-                s += v[j] * v[j];
-            }}
-            len = @sqrt(s);
+            len = $P_project_out_{m}(q, k, v);
             if (len > tol) {{
                 for (j = 0; j < {m}; j++) {{
                     q[k][j] = v[j] / len;
@@ -1227,20 +1234,7 @@ static inline int $P_weakest_row_{m}(const $T b[{m}][{m}])
         for (j = 0; j < {m}; j++) {{
             v[j] = n[i][j];
         }}
-        for (p = 0; p < k; p++) {{
-            $T d = L(0.0);
-            for (j = 0; j < {m}; j++) {{
-                d += q[p][j] * v[j];
-            }}
-            for (j = 0; j < {m}; j++) {{
-                v[j] -= d * q[p][j];
-            }}
-        }}
-        s = L(0.0);
-        for (j = 0; j < {m}; j++) {{
-            s += v[j] * v[j];
-        }}
-        residual = @sqrt(s);
+        residual = $P_project_out_{m}(q, k, v);
         if (residual < smallest) {{
             smallest = residual;
             weakest = i;
