@@ -133,16 +133,20 @@ pub fn weakest_row<F: MatrixFloat, const M: usize>(b: &SMatrix<F, M, M>) -> usiz
                 continue;
             }
             let mut v = *row;
-            let len = project_out(&q[..k], &mut v);
-            if len > tol {
+            // `get`, not indexing: k < M always (M − 1 other rows), which the compiler cannot
+            // see, and the generated step functions are checked to contain no panic path.
+            let len = project_out(q.get(..k).unwrap_or(&[]), &mut v);
+            if len > tol
+                && let Some(slot) = q.get_mut(k)
+            {
                 for j in 0..M {
-                    q[k][j] = v[j] / len;
+                    slot[j] = v[j] / len;
                 }
                 k += 1;
             }
         }
         let mut r = n[i];
-        let residual = project_out(&q[..k], &mut r);
+        let residual = project_out(q.get(..k).unwrap_or(&[]), &mut r);
         if residual < smallest {
             smallest = residual;
             weakest = i;
