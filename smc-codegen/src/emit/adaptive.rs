@@ -39,12 +39,17 @@ pub fn derivation(m: &mut Model, law: &AdaptiveLaw) -> String {
     for i in 0..n {
         roots.push((format!("z{}", subscript(i + 1)), law.z[i]));
         if i > 0 {
-            // α_i free of x_{i+1} (the law's node reads `x_{i+1} − z_{i+1}`).
-            let next = g.sym_node(m.states[i].sym);
-            let zero = g.zero();
-            let mut map = smc_symbolic::FxHashMap::default();
-            map.insert(next, zero);
-            let a = g.substitute(law.alpha[i - 1], &map);
+            // α_i free of x_{i+1} (the law's node reads `x_{i+1} − z_{i+1}`), for laws small
+            // enough to read.
+            let a = if smc_symbolic::has_at_most_nodes(g, law.alpha[i - 1], 256) {
+                let next = g.sym_node(m.states[i].sym);
+                let zero = g.zero();
+                let mut map = smc_symbolic::FxHashMap::default();
+                map.insert(next, zero);
+                g.substitute(law.alpha[i - 1], &map)
+            } else {
+                law.alpha[i - 1]
+            };
             let a = super::backstepping::readable(g, a);
             roots.push((format!("α{}", subscript(i)), a));
         }

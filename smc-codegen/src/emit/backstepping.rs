@@ -33,6 +33,9 @@ pub(crate) fn virtual_control_forms(m: &mut Model, law: &Law, i: usize) -> (Id, 
     free_forms(m, law.alpha[i], law.alpha_dot[i], &next, &[&law.yd])
 }
 
+/// Virtual controls of more nodes than this keep the law's form in the text.
+const FREE_FORM_NODES: usize = 256;
+
 /// [`virtual_control_forms`] for a virtual control `alpha` free of the states `next` (which
 /// its law's node reads and cancels: the next state, or the whole next block), `alpha_dot`
 /// the law's α̇, and the references `yd`, each a list `[y, ẏ, …]` shifted along itself.
@@ -44,6 +47,11 @@ pub(crate) fn free_forms(
     yd: &[&[smc_symbolic::Sym]],
 ) -> (Id, Id) {
     let g = &mut m.graph;
+    // Large laws (a 2000-term plant) print as the law's nodes: a second form of them costs
+    // time and text and reads no better.
+    if !smc_symbolic::has_at_most_nodes(g, alpha, FREE_FORM_NODES) {
+        return (readable(g, alpha), readable(g, alpha_dot));
+    }
     let zero = g.zero();
     let mut map = smc_symbolic::FxHashMap::default();
     for &s in next {
