@@ -1067,8 +1067,10 @@ impl Lowering<'_> {
 }
 
 /// Programs of more instructions than this are not re-paired (the pass costs time roughly
-/// linear in the program, but a proc macro lowers several programs per expansion).
-const PAIRING_MAX_INSTRS: usize = 20_000;
+/// linear in the program, but a proc macro lowers several programs per expansion: on the
+/// 10 000-instruction law of three 2000-term `der`s it saved 0.5 % of the operations for
+/// about a tenth of the dev-profile expansion).
+const PAIRING_MAX_INSTRS: usize = 8_192;
 
 /// A maximal tree of one kind of operation (products, or sums and differences), whose inner
 /// registers are read once and by the tree alone: its leaves, with a sign for sums.
