@@ -330,12 +330,16 @@ pub fn neutral_states<C, const N: usize, const R: usize, const M: usize, const Q
 where
     C: Linearization<N, R, M, Q>,
 {
-    let g = continuous_loop_matrix(ctrl, x, yd);
+    neutral_columns(&continuous_loop_matrix(ctrl, x, yd))
+}
+
+/// The [`neutral_states`] of a continuous-time loop matrix `g`.
+fn neutral_columns(g: &DMatrix<f64>) -> Vec<usize> {
     if g.iter().any(|v| !v.is_finite()) {
         return Vec::new();
     }
     (0..g.ncols())
-        .filter(|&j| negligible_column(&g, j, true))
+        .filter(|&j| negligible_column(g, j, true))
         .collect()
 }
 
@@ -377,14 +381,13 @@ pub fn max_stable_period_with<C, const N: usize, const R: usize, const M: usize,
 where
     C: Linearization<N, R, M, Q>,
 {
-    if !neutral_states(ctrl, x, yd).is_empty() {
+    let g = continuous_loop_matrix(ctrl, x, yd);
+    if !neutral_columns(&g).is_empty() {
         return 0.0;
     }
-    let modes: Vec<Complex<f64>> = error_system_modes(ctrl, x, yd)
-        .iter()
-        .map(|m| m.eigenvalue)
-        .collect();
-    scan(&modes, |dt| spectral_radius_with(ctrl, x, yd, dt, delay))
+    scan(&eigenvalues(&g), |dt| {
+        spectral_radius_with(ctrl, x, yd, dt, delay)
+    })
 }
 
 /// [`max_stable_period_with`] of the modes other than the [neutral states](neutral_states):
@@ -408,8 +411,9 @@ pub fn max_stable_period_excluding_neutral<
 where
     C: Linearization<N, R, M, Q>,
 {
-    let neutral = neutral_states(ctrl, x, yd);
-    let modes = eigenvalues(&deflated(&continuous_loop_matrix(ctrl, x, yd), &neutral));
+    let g = continuous_loop_matrix(ctrl, x, yd);
+    let neutral = neutral_columns(&g);
+    let modes = eigenvalues(&deflated(&g, &neutral));
     scan(&modes, |dt| {
         sampled_radius(ctrl, x, yd, dt, delay, &neutral)
     })

@@ -39,18 +39,9 @@ pub fn derivation(m: &mut Model, law: &AdaptiveLaw) -> String {
     for i in 0..n {
         roots.push((format!("z{}", subscript(i + 1)), law.z[i]));
         if i > 0 {
-            // α_i free of x_{i+1} (the law's node reads `x_{i+1} − z_{i+1}`), for laws small
-            // enough to read.
-            let a = if smc_symbolic::has_at_most_nodes(g, law.alpha[i - 1], 256) {
-                let next = g.sym_node(m.states[i].sym);
-                let zero = g.zero();
-                let mut map = smc_symbolic::FxHashMap::default();
-                map.insert(next, zero);
-                g.substitute(law.alpha[i - 1], &map)
-            } else {
-                law.alpha[i - 1]
-            };
-            let a = super::backstepping::readable(g, a);
+            // α_i free of x_{i+1}, as for the analytic law.
+            let a = super::backstepping::free_of(g, law.alpha[i - 1], &[m.states[i].sym])
+                .unwrap_or_else(|| super::backstepping::readable(g, law.alpha[i - 1]));
             roots.push((format!("α{}", subscript(i)), a));
         }
         for (j, name) in unknowns.iter().enumerate() {
@@ -485,14 +476,14 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
                 }
             }
 
-            /// The law (u, θ̂̇, τ_n) at the effective adaptation gains of the projection.
+            /// The effective adaptation gains of the projection and the law (u, θ̂̇, τ_n) at them.
             #[doc(hidden)]
             #[inline]
-            fn __smc_projected(&self, #x: #x_ty, #yd: #yd_ty) -> (#f, #p_ty, #p_ty) {
+            fn __smc_projected(&self, #x: #x_ty, #yd: #yd_ty) -> (#p_ty, (#f, #p_ty, #p_ty)) {
                 let #first = self.__smc_law(#x, #yd, &self.gamma);
                 match self.__smc_on_faces() {
-                    ::core::option::Option::None => #first,
-                    ::core::option::Option::Some(#on) => self.__smc_freeze(#x, #yd, &#on, #first).1,
+                    ::core::option::Option::None => (self.gamma, #first),
+                    ::core::option::Option::Some(#on) => self.__smc_freeze(#x, #yd, &#on, #first),
                 }
             }
 
@@ -504,7 +495,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             #[inline]
             #[must_use]
             pub fn control(&self, #x: #x_ty, #yd: #yd_ty) -> #f {
-                self.__smc_projected(#x, #yd).0
+                self.__smc_projected(#x, #yd).1.0
             }
 
             /// The update law θ̂̇ = Γτ_n(x, yd, θ̂) at the current estimate (with the projection's
@@ -512,7 +503,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             #[inline]
             #[must_use]
             pub fn adaptation(&self, #x: #x_ty, #yd: #yd_ty) -> #p_ty {
-                self.__smc_projected(#x, #yd).1
+                self.__smc_projected(#x, #yd).1.1
             }
 
             /// [`Self::control`] and [`Self::adaptation`] together, or why they cannot be
@@ -524,7 +515,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             #[inline]
             pub fn law_checked(&self, #x: #x_ty, #yd: #yd_ty) -> ::core::result::Result<(#f, #p_ty), ::smc_runtime::ControlError> {
                 #check_inputs
-                let #res = self.__smc_projected(#x, #yd);
+                let #res = self.__smc_projected(#x, #yd).1;
                 let mut #finite = #res.0.is_finite();
                 for #v in #res.1.iter() {
                     #finite &= #v.is_finite();
@@ -641,12 +632,7 @@ pub fn expand(m: &mut Model, lp: &LinearlyParametrized, law: &AdaptiveLaw) -> To
             #[must_use]
             #[inline]
             pub fn lyapunov_dot(&self, #x: #x_ty, #yd: #yd_ty, #u: #f, #theta: &#p_ty) -> #f {
-                let (#gamma, (_, #rate, _)) = match self.__smc_on_faces() {
-                    ::core::option::Option::None => (self.gamma, self.__smc_law(#x, #yd, &self.gamma)),
-                    ::core::option::Option::Some(#on) => {
-                        self.__smc_freeze(#x, #yd, &#on, self.__smc_law(#x, #yd, &self.gamma))
-                    }
-                };
+                let (#gamma, (_, #rate, _)) = self.__smc_projected(#x, #yd);
                 let (#gamma, #rate) = (&#gamma, &#rate);
                 let #weight = &self.gamma;
                 #bind_common

@@ -36,6 +36,23 @@ pub(crate) fn virtual_control_forms(m: &mut Model, law: &Law, i: usize) -> (Id, 
 /// Virtual controls of more nodes than this keep the law's form in the text.
 const FREE_FORM_NODES: usize = 256;
 
+/// The readable form of `alpha` with the states `next` set to 0 (the law's node reads
+/// `x_{i+1} − z_{i+1}`, in which they cancel only on paper), or `None` for a law of more than
+/// [`FREE_FORM_NODES`] nodes (a 2000-term plant), whose second form would cost time and text
+/// and read no better.
+pub(crate) fn free_of(g: &mut Graph, alpha: Id, next: &[smc_symbolic::Sym]) -> Option<Id> {
+    if !smc_symbolic::has_at_most_nodes(g, alpha, FREE_FORM_NODES) {
+        return None;
+    }
+    let zero = g.zero();
+    let mut map = smc_symbolic::FxHashMap::default();
+    for &s in next {
+        map.insert(g.sym_node(s), zero);
+    }
+    let free = g.substitute(alpha, &map);
+    Some(readable(g, free))
+}
+
 /// [`virtual_control_forms`] for a virtual control `alpha` free of the states `next` (which
 /// its law's node reads and cancels: the next state, or the whole next block), `alpha_dot`
 /// the law's α̇, and the references `yd`, each a list `[y, ẏ, …]` shifted along itself.
@@ -47,18 +64,9 @@ pub(crate) fn free_forms(
     yd: &[&[smc_symbolic::Sym]],
 ) -> (Id, Id) {
     let g = &mut m.graph;
-    // Large laws (a 2000-term plant) print as the law's nodes: a second form of them costs
-    // time and text and reads no better.
-    if !smc_symbolic::has_at_most_nodes(g, alpha, FREE_FORM_NODES) {
+    let Some(alpha) = free_of(g, alpha, next) else {
         return (readable(g, alpha), readable(g, alpha_dot));
-    }
-    let zero = g.zero();
-    let mut map = smc_symbolic::FxHashMap::default();
-    for &s in next {
-        map.insert(g.sym_node(s), zero);
-    }
-    let alpha = g.substitute(alpha, &map);
-    let alpha = readable(g, alpha);
+    };
     let mut field = smc_symbolic::VectorField::new(smc_symbolic::Rate::Zero);
     for (x, &d) in m.states.iter().zip(&m.der) {
         field.set_expr(x.sym, d);
